@@ -1,0 +1,181 @@
+"""Pinhole back-projection, projection and depth-based image warping (kornia based).
+
+Pixel convention: integer pixel coordinates ``(u, v)`` are pixel centres (u = column, v = row),
+so the image covers ``[-0.5, W - 0.5] x [-0.5, H - 0.5]``. Sampling uses
+``grid_sample(..., align_corners=False)`` and :func:`pixels_to_grid` normalises with the matching
+half-pixel formula, so the identity pose maps every pixel exactly onto itself.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from kornia.geometry.camera import project_points
+from kornia.geometry.conversions import convert_points_to_homogeneous
+from kornia.geometry.grid import create_meshgrid
+from kornia.geometry.linalg import transform_points
+
+
+def backproject(depth: torch.Tensor, K_inv: torch.Tensor) -> torch.Tensor:
+    """Camera-frame 3D point of every pixel, ``depth * K^-1 [u, v, 1]^T``.
+
+    Args:
+        depth: (B, 1, H, W) z-depth in metres.
+        K_inv: (B, 3, 3) inverse intrinsics at the depth's resolution.
+
+    Returns:
+        (B, H, W, 3) points in the camera frame.
+    """
+    if depth.ndim != 4 or depth.shape[1] != 1:
+        raise ValueError(f"depth must have shape (B, 1, H, W), got {tuple(depth.shape)}")
+    height, width = depth.shape[-2:]
+    pixels = create_meshgrid(
+        height, width, normalized_coordinates=False, device=depth.device, dtype=depth.dtype
+    )
+    pixels_h = convert_points_to_homogeneous(pixels).reshape(1, height * width, 3)
+    rays = (pixels_h @ K_inv.transpose(-1, -2)).reshape(-1, height, width, 3)
+    return rays * depth.permute(0, 2, 3, 1)
+
+
+def project(points_cam: torch.Tensor, K: torch.Tensor, eps: float = 1e-7) -> torch.Tensor:
+    """Pixel coordinates of camera-frame points.
+
+    Depth is clamped to at least ``eps`` before the division, so points at or behind the camera
+    give finite (far off-image or meaningless) pixels; :func:`warp_image` flags them invalid.
+
+    Args:
+        points_cam: (B, H, W, 3) points in the camera frame.
+        K: (B, 3, 3) intrinsics.
+        eps: smallest depth used in the division.
+
+    Returns:
+        (B, H, W, 2) pixel coordinates (u, v).
+    """
+    if points_cam.ndim != 4 or points_cam.shape[-1] != 3:
+        raise ValueError(f"points_cam must have shape (B, H, W, 3), got {tuple(points_cam.shape)}")
+    points = torch.cat([points_cam[..., :2], points_cam[..., 2:].clamp(min=eps)], dim=-1)
+    return project_points(points, K[:, None, None])
+
+
+def pixels_to_grid(pixels: torch.Tensor, height: int, width: int) -> torch.Tensor:
+    """Normalise pixel coordinates for ``grid_sample(..., align_corners=False)``.
+
+    ``x_norm = (2 u + 1) / W - 1``: -1 and 1 are the outer pixel edges, pixel centre ``u`` lands
+    exactly on the sample of column ``u``.
+
+    Args:
+        pixels: (B, H, W, 2) pixel coordinates (u, v).
+        height: image height in pixels.
+        width: image width in pixels.
+
+    Returns:
+        (B, H, W, 2) normalised coordinates (x, y).
+    """
+    size = pixels.new_tensor([width, height])
+    return (2.0 * pixels + 1.0) / size - 1.0
+
+
+def warp_image(
+    image_source: torch.Tensor,
+    depth_target: torch.Tensor,
+    T_source_target: torch.Tensor,
+    K: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Reconstruct the target view by sampling the source image (inverse warping).
+
+    Target pixels are back-projected with their depth, moved into the source frame with
+    ``T_source_target`` and projected with ``K``; the source is sampled bilinearly with border
+    padding, as Monodepth2 does.
+
+    Args:
+        image_source: (B, C, H, W) source image.
+        depth_target: (B, 1, H, W) target z-depth in metres.
+        T_source_target: (B, 4, 4) maps target-frame points to the source frame.
+        K: (B, 3, 3) intrinsics at (H, W).
+
+    Returns:
+        warped (B, C, H, W) source resampled into the target view, and valid (B, 1, H, W) bool:
+        the point lies in front of the source camera and projects inside the source image.
+    """
+    batch, _, height, width = image_source.shape
+    if depth_target.shape != (batch, 1, height, width):
+        raise ValueError(
+            f"depth_target {tuple(depth_target.shape)} must be (B, 1, H, W) matching "
+            f"image_source {tuple(image_source.shape)}"
+        )
+    points_target = backproject(depth_target, torch.linalg.inv(K))
+    points_source = transform_points(
+        T_source_target, points_target.reshape(batch, height * width, 3)
+    ).reshape(batch, height, width, 3)
+    pixels = project(points_source, K)
+    # grid_sample's CPU backward kernel indexes out of bounds on NaN coordinates and crashes
+    # the process (a segmentation fault, seen with torch 2.14). Non-finite coordinates become an
+    # off-image value instead (those pixels are also flagged invalid below); beyond [-1, 1] border
+    # padding samples the edge whatever the value, so the clamp changes no finite result.
+    grid = torch.nan_to_num(pixels_to_grid(pixels, height, width), nan=2.0).clamp(-2.0, 2.0)
+    warped = F.grid_sample(
+        image_source,
+        grid,
+        mode="bilinear",
+        padding_mode="border",
+        align_corners=False,
+    )
+    u, v = pixels.unbind(-1)
+    valid = (
+        torch.isfinite(pixels).all(dim=-1)
+        & (points_source[..., 2] > 0)
+        & (u >= -0.5)
+        & (u <= width - 0.5)
+        & (v >= -0.5)
+        & (v <= height - 0.5)
+    )
+    return warped, valid.unsqueeze(1)
+
+
+def rescale_intrinsics(K: torch.Tensor, scale_x: float, scale_y: float) -> torch.Tensor:
+    """Intrinsics of an image resized by ``(scale_x, scale_y)``.
+
+    Pixel centres sit at integer coordinates (the convention of `project` and `pixels_to_grid`),
+    so a resize maps u to (u + 0.5) * scale - 0.5: fx scales by scale_x and
+    cx' = (cx + 0.5) * scale_x - 0.5, likewise fy and cy with scale_y. (Monodepth2 scales cx by
+    scale_x alone, which is off by (scale - 1) / 2 pixels.)
+
+    Args:
+        K: (B, 3, 3) or (3, 3) intrinsics.
+        scale_x: new width / old width.
+        scale_y: new height / old height.
+
+    Returns:
+        Intrinsics with the shape of ``K``.
+    """
+    scale = K.new_tensor(
+        [[scale_x, 0.0, 0.5 * (scale_x - 1.0)], [0.0, scale_y, 0.5 * (scale_y - 1.0)], [0, 0, 1]]
+    )
+    return scale @ K
+
+
+#: floor of the scaled disparity (1 / metres): depth never exceeds 1e6 m
+MIN_DISPARITY = 1e-6
+
+
+def disparity_to_depth(
+    disparity: torch.Tensor, min_depth: float = 0.1, max_depth: float | None = None
+) -> torch.Tensor:
+    """Depth from a sigmoid disparity in [0, 1] (Monodepth2's scaling).
+
+    The disparity is mapped linearly onto ``[1 / max_depth, 1 / min_depth]`` (``[0, 1 / min_depth]``
+    without ``max_depth``, i.e. ``depth = min_depth / disparity``) and inverted. Without an upper
+    bound a saturated sigmoid (disparity exactly 0 in float32, as the sky drives it) would give
+    infinite depth and NaN downstream, so the scaled disparity is floored at MIN_DISPARITY.
+
+    Args:
+        disparity: (B, 1, H, W) network output in [0, 1].
+        min_depth: depth in metres at disparity 1.
+        max_depth: depth in metres at disparity 0; None for no upper bound.
+
+    Returns:
+        (B, 1, H, W) depth in metres.
+    """
+    min_disp = 0.0 if max_depth is None else 1.0 / max_depth
+    max_disp = 1.0 / min_depth
+    return 1.0 / (min_disp + (max_disp - min_disp) * disparity).clamp(min=MIN_DISPARITY)

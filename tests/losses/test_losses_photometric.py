@@ -1,0 +1,86 @@
+import math
+
+import torch
+import torch.nn.functional as F
+
+from continual_slam.losses import photometric_error, ssim_dissimilarity
+
+
+def windowed_dssim(x: torch.Tensor, y: torch.Tensor, window_1d: torch.Tensor) -> torch.Tensor:
+    """(1 - SSIM) / 2 with a separable 3x3 window and 1-pixel reflection padding, channel mean."""
+    channels = x.shape[1]
+    kernel = (window_1d[:, None] * window_1d[None, :]).to(x).expand(channels, 1, 3, 3)
+
+    def blur(image):
+        return F.conv2d(F.pad(image, (1, 1, 1, 1), mode="reflect"), kernel, groups=channels)
+
+    mu_x, mu_y = blur(x), blur(y)
+    sigma_x = blur(x * x) - mu_x**2
+    sigma_y = blur(y * y) - mu_y**2
+    sigma_xy = blur(x * y) - mu_x * mu_y
+    c1, c2 = 0.01**2, 0.03**2
+    ssim = ((2 * mu_x * mu_y + c1) * (2 * sigma_xy + c2)) / (
+        (mu_x**2 + mu_y**2 + c1) * (sigma_x + sigma_y + c2)
+    )
+    return ((1 - ssim) / 2).clamp(0, 1).mean(dim=1, keepdim=True)
+
+
+MONODEPTH2_WINDOW = torch.full((3,), 1.0 / 3.0, dtype=torch.float64)  # 3x3 average pool
+_gauss = torch.tensor([math.exp(-1 / 4.5), 1.0, math.exp(-1 / 4.5)], dtype=torch.float64)
+GAUSSIAN_WINDOW = _gauss / _gauss.sum()  # sigma 1.5, 3 taps
+
+
+def image_pairs():
+    generator = torch.Generator().manual_seed(0)
+    x = torch.rand(2, 3, 32, 96, generator=generator, dtype=torch.float64)
+    noisy = (x + 0.1 * torch.randn(x.shape, generator=generator, dtype=x.dtype)).clamp(0, 1)
+    unrelated = torch.rand(x.shape, generator=generator, dtype=x.dtype)
+    return {"noisy": (x, noisy), "unrelated": (x, unrelated)}
+
+
+def test_identical_images_have_zero_error():
+    image = torch.rand(2, 3, 37, 101)
+    assert ssim_dissimilarity(image, image).abs().max() < 1e-6
+    assert photometric_error(image, image).abs().max() < 1e-6
+    flat = torch.zeros(1, 3, 8, 8)
+    assert photometric_error(flat, flat).abs().max() < 1e-6
+
+
+def test_ssim_is_gaussian_window_with_reflection_padding():
+    # Pins down what kornia computes, borders included.
+    for x, y in image_pairs().values():
+        torch.testing.assert_close(
+            ssim_dissimilarity(x, y), windowed_dssim(x, y, GAUSSIAN_WINDOW), atol=1e-7, rtol=0
+        )
+
+
+def test_ssim_close_to_monodepth2_average_pool_but_not_identical(plane_scene, rigid_transform):
+    # Measured: max differences about 0.014 (noise), 0.045 (unrelated images), 0.02 (rendered
+    # views), mean differences below 0.01.
+    scene = plane_scene(32, 96, batch=2)
+    target, _ = scene.render()
+    source, _ = scene.render(rigid_transform(1.0, 0.0, (0.1, 0.0, 0.3), batch=2))
+    pairs = {**image_pairs(), "rendered": (target, source)}
+    for name, (x, y) in pairs.items():
+        difference = (ssim_dissimilarity(x, y) - windowed_dssim(x, y, MONODEPTH2_WINDOW)).abs()
+        assert difference.max() < 0.05, name
+        assert difference.mean() < 0.01, name
+        assert difference.max() > 1e-3, name
+
+
+def test_photometric_error_combines_ssim_and_l1():
+    x, y = image_pairs()["noisy"]
+    expected = 0.85 * ssim_dissimilarity(x, y) + 0.15 * (x - y).abs().mean(dim=1, keepdim=True)
+    error = photometric_error(x, y)
+    assert error.shape == (2, 1, 32, 96)
+    torch.testing.assert_close(error, expected)
+    torch.testing.assert_close(photometric_error(x, y, alpha=0.0), (x - y).abs().mean(1, True))
+
+
+def test_ssim_range_and_gradient():
+    x, y = image_pairs()["unrelated"]
+    y = y.clone().requires_grad_(True)
+    dissimilarity = ssim_dissimilarity(x, y)
+    assert dissimilarity.min() >= 0 and dissimilarity.max() <= 1
+    dissimilarity.mean().backward()
+    assert torch.isfinite(y.grad).all() and y.grad.abs().sum() > 0
