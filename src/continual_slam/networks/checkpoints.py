@@ -1,0 +1,286 @@
+"""Checkpoint import and export: the authors' CL-SLAM folders, Monodepth2 folders, and this
+project's own single-file format.
+
+Every loader maps the foreign key names onto this project's modules, checks all files before it
+changes any weights, and refuses missing keys, unexpected keys and shape mismatches with a
+ValueError naming the file and the keys. Nothing is skipped silently.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import torch
+from torch import Tensor, nn
+
+from continual_slam.atomic_io import atomic_torch_save
+
+if TYPE_CHECKING:
+    from continual_slam.networks.depth_net import DepthNet
+    from continual_slam.networks.pose_net import PoseNet
+
+WEIGHTS_FORMAT = "continual_slam.weights"
+WEIGHTS_VERSION = 1
+
+_MAX_LISTED = 10
+
+Rename = Callable[[str], str]
+
+
+def _identity(key: str) -> str:
+    return key
+
+
+def _torch_load(path: Path) -> Any:
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint file not found: {path}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several types for truncated or foreign files
+        raise ValueError(f"{path}: cannot be read as a torch checkpoint ({err})") from err
+
+
+def read_state_dict(path: str | Path) -> dict[str, Any]:
+    """Read a plain state dict from ``path`` on the CPU (tensors only, no pickled code)."""
+    path = Path(path)
+    obj = _torch_load(path)
+    if not isinstance(obj, Mapping):
+        raise ValueError(f"{path}: expected a state dict, found {type(obj).__name__}")
+    return dict(obj)
+
+
+def _listed(keys: list[str]) -> str:
+    shown = ", ".join(keys[:_MAX_LISTED])
+    more = len(keys) - _MAX_LISTED
+    return f"{shown}, ... and {more} more" if more > 0 else shown
+
+
+def _match_state_dict(
+    module: nn.Module, state_dict: Mapping[str, Any], source: str, rename: Rename = _identity
+) -> dict[str, Tensor]:
+    """Return ``state_dict`` under the module's key names, or raise ValueError on any mismatch.
+
+    ``rename`` maps a module key to its name in the checkpoint; messages use checkpoint names.
+    Only ``num_batches_tracked`` may be absent (pre-1.0 torchvision files lack it); the module
+    keeps its own value then.
+    """
+    own = module.state_dict()
+    module_key = {rename(k): k for k in own}
+    problems = []
+    missing = [
+        ck
+        for ck, mk in module_key.items()
+        if ck not in state_dict and not mk.endswith("num_batches_tracked")
+    ]
+    unexpected = sorted(str(k) for k in state_dict if k not in module_key)
+    if missing:
+        problems.append(f"missing keys: {_listed(missing)}")
+    if unexpected:
+        problems.append(f"unexpected keys: {_listed(unexpected)}")
+    matched = {}
+    for ck, mk in module_key.items():
+        if ck not in state_dict:
+            matched[mk] = own[mk]
+            continue
+        value = state_dict[ck]
+        if not isinstance(value, Tensor):
+            problems.append(f"{ck} is a {type(value).__name__}, not a tensor")
+        elif value.shape != own[mk].shape:
+            problems.append(
+                f"shape mismatch for {ck}: checkpoint {tuple(value.shape)} "
+                f"vs model {tuple(own[mk].shape)}"
+            )
+        else:
+            matched[mk] = value
+    if problems:
+        raise ValueError(f"{source}: " + "; ".join(problems))
+    return matched
+
+
+def load_state_dict_strict(
+    module: nn.Module, state_dict: Mapping[str, Any], source: str, rename: Rename = _identity
+) -> None:
+    """Load ``state_dict`` into ``module`` strictly; ``source`` names the file in errors."""
+    module.load_state_dict(_match_state_dict(module, state_dict, source, rename), strict=True)
+
+
+def _load_files(folder: str | Path, layout: list[tuple[str, nn.Module, Rename, set[str]]]) -> None:
+    """Read and check every (file name, module, rename, ignored keys) entry, then load them all."""
+    folder = Path(folder)
+    matched = []
+    for filename, module, rename, ignored in layout:
+        path = folder / filename
+        state = {k: v for k, v in read_state_dict(path).items() if k not in ignored}
+        matched.append((module, _match_state_dict(module, state, str(path), rename)))
+    for module, state in matched:
+        module.load_state_dict(state, strict=True)
+
+
+# --- CL-SLAM (authors' release): encoders under "resnet.", decoders with named submodules. ---
+
+_CLSLAM_ENCODER_JUNK = {"height", "width", "resnet.fc.weight", "resnet.fc.bias"}
+
+
+def _clslam_depth_decoder_key(key: str) -> str:
+    return key.removeprefix("convs.")
+
+
+def load_clslam_weights(folder: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> None:
+    """Load the authors' released CL-SLAM folder (depth_/pose_ encoder/decoder .pth files).
+
+    Their unused ``resnet.fc`` weights and the ``height``/``width`` tensors are ignored, as is
+    ``optimizer.pth``.
+    """
+    _load_files(
+        folder,
+        [
+            ("depth_encoder.pth", depth_net.encoder, _identity, _CLSLAM_ENCODER_JUNK),
+            ("depth_decoder.pth", depth_net.decoder, _clslam_depth_decoder_key, set()),
+            ("pose_encoder.pth", pose_net.encoder, _identity, _CLSLAM_ENCODER_JUNK),
+            ("pose_decoder.pth", pose_net.decoder, _identity, set()),
+        ],
+    )
+
+
+def to_clslam_state_dicts(depth_net: DepthNet, pose_net: PoseNet) -> dict[str, dict[str, Tensor]]:
+    """State dicts in the CL-SLAM layout, keyed by file name (tensors share the nets' storage)."""
+    return {
+        "depth_encoder.pth": depth_net.encoder.state_dict(),
+        "depth_decoder.pth": _renamed(depth_net.decoder, _clslam_depth_decoder_key),
+        "pose_encoder.pth": pose_net.encoder.state_dict(),
+        "pose_decoder.pth": pose_net.decoder.state_dict(),
+    }
+
+
+# --- Monodepth2: encoder under "encoder.", decoders as nn.ModuleList entries. ---
+
+_MONODEPTH2_ENCODER_EXTRAS = {
+    "height",
+    "width",
+    "use_stereo",
+    "encoder.fc.weight",
+    "encoder.fc.bias",
+}
+_UPCONV = re.compile(r"convs\.upconv_(\d)_(\d)\.(.+)")
+_DISPCONV = re.compile(r"convs\.dispconv_(\d)\.(.+)")
+_MONODEPTH2_POSE_INDEX = {"squeeze": 0, "pose_0": 1, "pose_1": 2, "pose_2": 3}
+
+
+def _monodepth2_encoder_key(key: str) -> str:
+    return "encoder." + key.removeprefix("resnet.")
+
+
+def _monodepth2_depth_decoder_key(key: str) -> str:
+    # Monodepth2 lists its convs as upconv (4,0), (4,1), (3,0), ... (0,1), then dispconv 0..3.
+    if m := _UPCONV.fullmatch(key):
+        level, j, rest = int(m[1]), int(m[2]), m[3]
+        return f"decoder.{2 * (4 - level) + j}.{rest}"
+    if m := _DISPCONV.fullmatch(key):
+        return f"decoder.{10 + int(m[1])}.{m[2]}"
+    raise KeyError(f"no Monodepth2 name for depth decoder key {key}")
+
+
+def _monodepth2_pose_decoder_key(key: str) -> str:
+    name, param = key.split(".", 1)
+    return f"net.{_MONODEPTH2_POSE_INDEX[name]}.{param}"
+
+
+def load_monodepth2_weights(
+    folder: str | Path, depth_net: DepthNet, pose_net: PoseNet | None = None
+) -> None:
+    """Load a Monodepth2 model folder: encoder.pth and depth.pth, plus pose_encoder.pth and
+    pose.pth (its "separate_resnet" pose model) when ``pose_net`` is given.
+
+    The extras ``height``, ``width``, ``use_stereo`` and the unused ``encoder.fc`` are ignored.
+    """
+    layout = [
+        ("encoder.pth", depth_net.encoder, _monodepth2_encoder_key, _MONODEPTH2_ENCODER_EXTRAS),
+        ("depth.pth", depth_net.decoder, _monodepth2_depth_decoder_key, set()),
+    ]
+    if pose_net is not None:
+        layout += [
+            (
+                "pose_encoder.pth",
+                pose_net.encoder,
+                _monodepth2_encoder_key,
+                _MONODEPTH2_ENCODER_EXTRAS,
+            ),
+            ("pose.pth", pose_net.decoder, _monodepth2_pose_decoder_key, set()),
+        ]
+    _load_files(folder, layout)
+
+
+def to_monodepth2_state_dicts(
+    depth_net: DepthNet,
+    pose_net: PoseNet | None = None,
+    image_size: tuple[int, int] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """State dicts in the Monodepth2 layout, keyed by file name.
+
+    ``image_size`` (H, W) adds the ``height``/``width``/``use_stereo`` entries that Monodepth2's
+    own scripts read from encoder.pth.
+    """
+    encoder = _renamed(depth_net.encoder, _monodepth2_encoder_key)
+    if image_size is not None:
+        encoder.update(height=int(image_size[0]), width=int(image_size[1]), use_stereo=False)
+    files: dict[str, dict[str, Any]] = {
+        "encoder.pth": encoder,
+        "depth.pth": _renamed(depth_net.decoder, _monodepth2_depth_decoder_key),
+    }
+    if pose_net is not None:
+        files["pose_encoder.pth"] = _renamed(pose_net.encoder, _monodepth2_encoder_key)
+        files["pose.pth"] = _renamed(pose_net.decoder, _monodepth2_pose_decoder_key)
+    return files
+
+
+def _renamed(module: nn.Module, rename: Rename) -> dict[str, Any]:
+    return {rename(k): v for k, v in module.state_dict().items()}
+
+
+# --- This project's own format: one file holding both networks and free-form metadata. ---
+
+
+def save_weights(
+    path: str | Path,
+    depth_net: DepthNet,
+    pose_net: PoseNet,
+    metadata: dict[str, Any] | None = None,
+) -> None:
+    """Write both networks to ``path`` atomically (temp file in the same folder, then rename).
+
+    ``metadata`` must hold plain values (str, int, float, bool, None, lists, dicts, tensors) so
+    that it loads with ``weights_only=True``.
+    """
+    path = Path(path)
+    payload = {
+        "format": WEIGHTS_FORMAT,
+        "version": WEIGHTS_VERSION,
+        "depth_net": depth_net.state_dict(),
+        "pose_net": pose_net.state_dict(),
+        "metadata": dict(metadata or {}),
+    }
+    atomic_torch_save(path, payload)
+
+
+def load_weights(path: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Any]:
+    """Load a file written by :func:`save_weights` into both nets; returns its metadata."""
+    path = Path(path)
+    obj = _torch_load(path)
+    if not isinstance(obj, Mapping) or obj.get("format") != WEIGHTS_FORMAT:
+        raise ValueError(f"{path}: not a {WEIGHTS_FORMAT} file (format tag missing or different)")
+    if obj.get("version") != WEIGHTS_VERSION:
+        raise ValueError(
+            f"{path}: unsupported {WEIGHTS_FORMAT} version {obj.get('version')!r} "
+            f"(this code reads version {WEIGHTS_VERSION})"
+        )
+    for entry in ("depth_net", "pose_net", "metadata"):
+        if not isinstance(obj.get(entry), Mapping):
+            raise ValueError(f"{path}: entry {entry!r} is missing or not a dict")
+    depth_state = _match_state_dict(depth_net, obj["depth_net"], f"{path} [depth_net]")
+    pose_state = _match_state_dict(pose_net, obj["pose_net"], f"{path} [pose_net]")
+    depth_net.load_state_dict(depth_state, strict=True)
+    pose_net.load_state_dict(pose_state, strict=True)
+    return dict(obj["metadata"])

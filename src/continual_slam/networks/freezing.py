@@ -1,0 +1,14 @@
+"""Freezing and unfreezing of network parts."""
+
+from __future__ import annotations
+
+from torch import nn
+
+
+def set_requires_grad(module: nn.Module, flag: bool) -> None:
+    """Set ``requires_grad`` of all parameters and switch the module to train (True) or eval
+    (False) mode, so that a frozen part's batch norm also stops updating its running statistics.
+    """
+    for parameter in module.parameters():
+        parameter.requires_grad_(flag)
+    module.train(flag)
