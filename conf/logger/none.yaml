@@ -1,0 +1,1 @@
+# No experiment logger (metrics still go to the run folder's files).

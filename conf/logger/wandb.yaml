@@ -1,0 +1,8 @@
+# Weights & Biases, offline by default: `wandb sync <run dir>` uploads later.
+wandb:
+  _target_: lightning.pytorch.loggers.WandbLogger
+  project: continual_slam
+  name: null
+  save_dir: ${hydra:runtime.output_dir}
+  offline: true
+  log_model: false

@@ -1,0 +1,44 @@
+# Offline self-supervised pre-training: python train.py --config-name pretrain
+defaults:
+  - dataset: toy
+  - model: monodepth2
+  - loss: self_supervised
+  - trainer: cpu
+  - logger: wandb
+  - experiment: null
+  - _self_
+
+task: pretrain
+seed: 0
+
+data:
+  scenes:                   # one pre-training scene per entry, each merged into `dataset`
+    - {seed: 0}
+    - {seed: 1}
+  batch_size: 18            # paper: 18 at 192x640
+  num_workers: 0
+  val_fraction: 0.0
+
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-4
+  betas: [0.9, 0.999]
+
+lr_scheduler:               # 1e-4 -> 1e-5 after 15 epochs
+  _target_: torch.optim.lr_scheduler.StepLR
+  _partial_: true
+  step_size: 15
+  gamma: 0.1
+
+log_images_every_n_steps: 100
+
+trainer:
+  max_epochs: 25
+
+hydra:
+  run:
+    dir: outputs/pretrain/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/pretrain/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,0 +1,2 @@
+# Chain the odometry; no loop closure.
+_target_: continual_slam.slam.OdometryBackend

@@ -1,0 +1,3 @@
+# One scene: the `dataset` config as it stands.
+scenes:
+  - ${dataset}

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Set up (if needed) and run the test suite: bash scripts/setup-and-test.sh [pytest args]
+# The default suite skips tests marked slow; `-m slow` runs only those.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
+cd "$CSLAM_ROOT"
+
+scratch=$(mktemp -d -t cslam-test-XXXXXX)
+trap 'rm -rf "$scratch"' EXIT
+export WANDB_MODE=offline WANDB_DIR="$scratch/wandb" WANDB_CONFIG_DIR="$scratch/wandb-config"
+export WANDB_CACHE_DIR="$scratch/wandb-cache" MPLCONFIGDIR="$scratch/matplotlib" MPLBACKEND=Agg
+
+status=0
+"$CSLAM_VENV/bin/python" -m pytest -p no:cacheprovider "$@" || status=$?
+if [ "$status" -eq 5 ]; then
+  echo "pytest collected no tests for the given selection (exit 5); nothing failed"
+  status=0
+fi
+exit "$status"

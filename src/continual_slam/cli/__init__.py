@@ -1,0 +1,1 @@
+"""Command-line entry points: `cslam` (list, ...) and the Hydra jobs behind train.py."""

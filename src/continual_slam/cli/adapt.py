@@ -1,0 +1,195 @@
+"""The continual deployment job: `python train.py` runs a strategy over a stream of scenes.
+
+Per scene it writes `scenes/NN_<environment>_<scene>/` (trajectory.txt in KITTI format,
+frame_indices.txt, metrics.json, trajectory.png) and then the state theta_i to `state/`; at the
+end `summary.json` and a table. A run folder that already holds state resumes with the next
+unfinished scene; `init_state=PATH` starts from another run's state folder instead.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
+
+from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.cli.build import build_loggers, build_networks, build_trainer
+from continual_slam.cli.validation import validate_adaptation_config
+from continual_slam.evaluation.plots import plot_trajectory_top_down
+from continual_slam.evaluation.trajectory_io import format_kitti_poses
+from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
+from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.run_state import StreamProgress, load_run_state, save_run_state
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+
+log = logging.getLogger(__name__)
+
+
+def build_strategy(cfg: DictConfig) -> ContinualStrategy:
+    """The strategy with its initial networks, optimiser factory and (if it replays) buffer."""
+    depth_net, pose_net = build_networks(cfg.model)
+    strategy_factory = instantiate(cfg.strategy)
+    buffer = instantiate(cfg.buffer) if strategy_factory.func.uses_replay else None
+    return strategy_factory(
+        depth_net=depth_net,
+        pose_net=pose_net,
+        optimizer=instantiate(cfg.adaptation.optimizer),
+        buffer=buffer,
+        freeze_encoders=cfg.adaptation.freeze_encoders,
+    )
+
+
+def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
+    """Deploy over `cfg.stream.scenes`; returns the path of summary.json."""
+    validate_adaptation_config(cfg)
+    L.seed_everything(cfg.seed, workers=True)
+    strategy = build_strategy(cfg)
+    loss = instantiate(cfg.loss)
+    slam = instantiate(cfg.slam)
+    state_dir = output_dir / "state"
+    progress = _restore(cfg, strategy, state_dir)
+    loggers = build_loggers(cfg.get("logger"))
+    for logger in loggers:
+        logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
+
+    summary = _read_summary(output_dir)
+    for index, scene_cfg in enumerate(cfg.stream.scenes):
+        scene = instantiate(scene_cfg)
+        info = SceneInfo(name=str(scene.name), environment=str(scene.environment), index=index)
+        folder_name = f"{index:02d}_{info.environment}_{info.name}"
+        if index < len(progress.completed_scenes):
+            if progress.completed_scenes[index] != folder_name:
+                raise ValueError(
+                    f"{state_dir}: the saved state finished scene "
+                    f"{progress.completed_scenes[index]!r} at position {index}, but the stream "
+                    f"now has {folder_name!r} there; use a new run folder"
+                )
+            continue
+        log.info("scene %d/%d: %s", index + 1, len(cfg.stream.scenes), folder_name)
+        module = OnlineAdaptationModule(
+            strategy,
+            loss,
+            slam,
+            info,
+            update_cycles=cfg.adaptation.update_cycles,
+            min_distance_m=cfg.adaptation.min_distance_m,
+            seed=cfg.seed + index,
+            stream_step_offset=progress.logger_step,
+        )
+        trainer = build_trainer(
+            cfg.trainer,
+            output_dir,
+            logger=loggers or False,
+            max_epochs=1,
+            max_steps=-1,
+            enable_checkpointing=False,
+        )
+        loader = DataLoader(
+            SceneFrames(scene), batch_size=None, num_workers=cfg.adaptation.num_workers
+        )
+        started = time.perf_counter()
+        trainer.fit(module, train_dataloaders=loader)
+        wall_s = time.perf_counter() - started
+        metrics = write_scene_outputs(output_dir / "scenes" / folder_name, module, scene, wall_s)
+        for logger in loggers:
+            logger.log_metrics(
+                {f"scene/{k}": v for k, v in metrics.items() if isinstance(v, int | float)},
+                step=progress.logger_step + module.frames_total,
+            )
+        progress.completed_scenes.append(folder_name)
+        progress.logger_step += module.frames_total
+        summary.append({"scene": folder_name, **metrics})
+        save_run_state(state_dir, strategy.state_dict(), progress)
+        if strategy.buffer is not None:
+            strategy.buffer.purge()
+        _write_summary(output_dir, summary)
+    print(format_summary_table(summary))
+    return output_dir / "summary.json"
+
+
+def _restore(cfg: DictConfig, strategy: ContinualStrategy, state_dir: Path) -> StreamProgress:
+    saved = load_run_state(state_dir)
+    if saved is not None:
+        strategy_state, progress = saved
+        strategy.load_state_dict(strategy_state)
+        log.info("resuming %s after %d scenes", state_dir, len(progress.completed_scenes))
+        return progress
+    if cfg.get("init_state"):
+        source = Path(str(cfg.init_state)).expanduser()
+        saved = load_run_state(source)
+        if saved is None:
+            raise FileNotFoundError(f"init_state {source} holds no saved state")
+        strategy.load_state_dict(saved[0])
+        log.info("starting from the state in %s", source)
+    return StreamProgress()
+
+
+def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wall_s: float) -> dict:
+    """Trajectory, frame indices, metrics.json and trajectory.png of one finished scene."""
+    folder.mkdir(parents=True, exist_ok=True)
+    frame_indices, pred_T_world_cam = module.slam.trajectory()
+    atomic_write_bytes(folder / "trajectory.txt", format_kitti_poses(pred_T_world_cam).encode())
+    atomic_write_bytes(
+        folder / "frame_indices.txt", "".join(f"{i}\n" for i in frame_indices).encode()
+    )
+    metrics: dict = {
+        "environment": module.scene.environment,
+        "frames_total": module.frames_total,
+        "frames_used": module.frames_used,
+        "frames_skipped": module.frames_skipped,
+        "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
+        "wall_seconds": wall_s,
+        **module.slam.summary(),
+    }
+    gt_all = getattr(scene, "ground_truth_T_world_cam", None)
+    gt = None
+    if gt_all is not None and len(frame_indices) >= 2:
+        gt = np.asarray(gt_all)[frame_indices]
+        times = getattr(scene, "times_s", None)
+        metrics.update(
+            scene_trajectory_metrics(
+                gt, pred_T_world_cam, None if times is None else np.asarray(times)[frame_indices]
+            )
+        )
+        gt = np.linalg.inv(gt[0]) @ gt
+    else:
+        metrics.update(
+            {"t_err_percent": None, "r_err_deg_per_100m": None, "ate_m": None, "rpe_trans_m": None}
+        )
+    atomic_write_bytes(folder / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
+    plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
+    return metrics
+
+
+def _read_summary(output_dir: Path) -> list[dict]:
+    path = output_dir / "summary.json"
+    return json.loads(path.read_text())["scenes"] if path.exists() else []
+
+
+def _write_summary(output_dir: Path, summary: list[dict]) -> None:
+    text = json.dumps({"scenes": summary}, indent=2) + "\n"
+    atomic_write_bytes(output_dir / "summary.json", text.encode())
+
+
+def format_summary_table(summary: list[dict]) -> str:
+    """A plain-text table: one row per scene with its errors and frame counts."""
+
+    def cell(value, fmt: str) -> str:
+        return "-" if value is None else format(value, fmt)
+
+    header = f"{'scene':<36} {'t_err %':>8} {'r_err':>8} {'ATE m':>8} {'used':>6} {'s/frame':>8}"
+    rows = [header, "-" * len(header)]
+    for row in summary:
+        rows.append(
+            f"{row['scene']:<36} {cell(row.get('t_err_percent'), '8.2f')} "
+            f"{cell(row.get('r_err_deg_per_100m'), '8.2f')} {cell(row.get('ate_m'), '8.3f')} "
+            f"{row['frames_used']:>6d} {row['seconds_per_frame']:>8.3f}"
+        )
+    return "\n".join(rows)

@@ -1,0 +1,65 @@
+"""Turning composed configs into objects: networks with their initial weights, loggers, trainer."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+from hydra.utils import instantiate
+from lightning.pytorch.loggers import Logger
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.networks.checkpoints import (
+    load_clslam_weights,
+    load_monodepth2_weights,
+    load_weights,
+)
+
+log = logging.getLogger(__name__)
+
+WEIGHT_FORMATS = ("native", "clslam", "monodepth2")
+
+
+def build_networks(model_cfg: DictConfig) -> tuple[DepthNet, PoseNet]:
+    """DepthNet and PoseNet from `conf/model`, with `model.weights` loaded when a path is given.
+
+    weights.format: `native` (this project's weights.pt), `clslam` (the authors' released folder)
+    or `monodepth2` (a Monodepth2 models folder).
+    """
+    depth_net = instantiate(model_cfg.depth_net)
+    pose_net = instantiate(model_cfg.pose_net)
+    weights = model_cfg.get("weights")
+    if weights is not None and weights.get("path"):
+        fmt, path = weights.get("format", "native"), Path(str(weights.path)).expanduser()
+        if fmt == "native":
+            load_weights(path, depth_net, pose_net)
+        elif fmt == "clslam":
+            load_clslam_weights(path, depth_net, pose_net)
+        elif fmt == "monodepth2":
+            load_monodepth2_weights(path, depth_net, pose_net)
+        else:
+            raise ValueError(
+                f"unknown model.weights.format {fmt!r}; valid: {', '.join(WEIGHT_FORMATS)}"
+            )
+        log.info("loaded %s weights from %s", fmt, path)
+    return depth_net, pose_net
+
+
+def build_scenes(dataset_cfg: DictConfig, scene_overrides: ListConfig | None) -> list:
+    """One scene per entry of `scene_overrides` (each merged into `dataset_cfg`), or just one."""
+    if not scene_overrides:
+        return [instantiate(dataset_cfg)]
+    return [instantiate(OmegaConf.merge(dataset_cfg, override)) for override in scene_overrides]
+
+
+def build_loggers(logger_cfg: DictConfig | None) -> list[Logger]:
+    """Loggers from `conf/logger`: a dict keyed by name, each entry with a `_target_`."""
+    if not logger_cfg:
+        return []
+    return [instantiate(entry) for entry in logger_cfg.values() if entry is not None]
+
+
+def build_trainer(trainer_cfg: DictConfig, output_dir: Path, **kwargs) -> L.Trainer:
+    return instantiate(trainer_cfg, default_root_dir=str(output_dir), **kwargs)

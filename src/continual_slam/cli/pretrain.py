@@ -1,0 +1,75 @@
+"""The pre-training job: `python train.py --config-name pretrain`."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+import torch
+from hydra.utils import instantiate
+from lightning.pytorch.callbacks import ModelCheckpoint
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader, random_split
+
+from continual_slam.cli.build import build_loggers, build_networks, build_scenes, build_trainer
+from continual_slam.data.triplets import SceneTriplets
+from continual_slam.data.types import collate_triplets
+from continual_slam.lit.pretrain import PretrainModule
+from continual_slam.networks.checkpoints import save_weights
+
+log = logging.getLogger(__name__)
+
+
+def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
+    """Pre-train on `cfg.dataset`; returns the path of the saved weights (`weights.pt`)."""
+    L.seed_everything(cfg.seed, workers=True)
+    depth_net, pose_net = build_networks(cfg.model)
+    dataset = SceneTriplets(build_scenes(cfg.dataset, cfg.data.scenes))
+    val_fraction = float(cfg.data.val_fraction)
+    if not 0.0 <= val_fraction < 1.0:
+        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
+    num_val = int(round(val_fraction * len(dataset)))
+    train_set, val_set = random_split(
+        dataset,
+        [len(dataset) - num_val, num_val],
+        generator=torch.Generator().manual_seed(cfg.seed),
+    )
+    loader_args = dict(
+        batch_size=cfg.data.batch_size,
+        num_workers=cfg.data.num_workers,
+        collate_fn=collate_triplets,
+    )
+    train_loader = DataLoader(train_set, shuffle=True, drop_last=False, **loader_args)
+    val_loader = DataLoader(val_set, shuffle=False, **loader_args) if num_val else None
+    module = PretrainModule(
+        depth_net,
+        pose_net,
+        loss=instantiate(cfg.loss),
+        optimizer=instantiate(cfg.optimizer),
+        lr_scheduler=instantiate(cfg.lr_scheduler) if cfg.get("lr_scheduler") else None,
+        log_images_every_n_steps=cfg.log_images_every_n_steps,
+    )
+    loggers = build_loggers(cfg.get("logger"))
+    for logger in loggers:
+        logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
+    checkpoint = ModelCheckpoint(dirpath=output_dir / "checkpoints", save_last=True)
+    trainer = build_trainer(
+        cfg.trainer, output_dir, logger=loggers or False, callbacks=[checkpoint]
+    )
+    trainer.fit(module, train_dataloaders=train_loader, val_dataloaders=val_loader)
+    weights_path = output_dir / "weights.pt"
+    save_weights(
+        weights_path,
+        depth_net,
+        pose_net,
+        metadata={
+            "stage": "pretrain",
+            "dataset": OmegaConf.to_container(cfg.dataset, resolve=True),
+            "scenes": OmegaConf.to_container(cfg.data.scenes, resolve=True),
+            "epochs": trainer.current_epoch,
+            "global_step": trainer.global_step,
+        },
+    )
+    log.info("pre-trained weights written to %s", weights_path)
+    return weights_path

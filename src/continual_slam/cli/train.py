@@ -1,0 +1,25 @@
+"""The Hydra job behind `python train.py`: dispatches on `cfg.task`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+TASKS = ("pretrain", "adapt")
+
+
+def run(cfg: DictConfig) -> Path:
+    """Run the task the config names; returns the main artefact's path."""
+    output_dir = Path(HydraConfig.get().runtime.output_dir)
+    task = cfg.get("task")
+    if task == "pretrain":
+        from continual_slam.cli.pretrain import run_pretraining
+
+        return run_pretraining(cfg, output_dir)
+    if task == "adapt":
+        from continual_slam.cli.adapt import run_adaptation
+
+        return run_adaptation(cfg, output_dir)
+    raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")

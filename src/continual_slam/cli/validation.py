@@ -1,0 +1,54 @@
+"""Config checks that run before any work starts, with messages that say what to change."""
+
+from __future__ import annotations
+
+from hydra.utils import get_class
+from omegaconf import DictConfig
+
+from continual_slam.registry import REGISTRIES
+
+
+def _check_registered(cfg: DictConfig, group: str, kind: str) -> None:
+    node = cfg.get(group)
+    if node is None or "_target_" not in node:
+        return
+    registry = REGISTRIES[kind]
+    target = str(node._target_)
+    try:
+        cls = get_class(target)
+    except Exception as error:
+        raise ValueError(
+            f"{group}._target_ {target!r} cannot be imported ({error}); "
+            f"registered {kind}: {', '.join(registry.names())}"
+        ) from None
+    if cls not in dict(registry.items()).values():
+        raise ValueError(
+            f"{group}._target_ {target!r} is not a registered {kind[:-1]}; "
+            f"registered: {', '.join(registry.names())}"
+        )
+
+
+def validate_adaptation_config(cfg: DictConfig) -> None:
+    """Refuse impossible values and unknown components before the run builds anything."""
+    adaptation = cfg.adaptation
+    if int(adaptation.update_cycles) < 1:
+        raise ValueError(
+            f"adaptation.update_cycles must be at least 1, got {adaptation.update_cycles}"
+        )
+    if float(adaptation.min_distance_m) < 0:
+        raise ValueError(
+            f"adaptation.min_distance_m must be non-negative, got {adaptation.min_distance_m}"
+        )
+    if not cfg.stream.get("scenes"):
+        raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
+    _check_registered(cfg, "strategy", "strategies")
+    _check_registered(cfg, "buffer", "buffers")
+    _check_registered(cfg, "slam", "slam")
+    buffer = cfg.get("buffer")
+    strategy_cls = get_class(str(cfg.strategy._target_))
+    if getattr(strategy_cls, "uses_replay", False) and buffer is not None:
+        if buffer.get("capacity") is not None and int(buffer.capacity) < 1:
+            raise ValueError(
+                f"buffer.capacity is {buffer.capacity}, but strategy {cfg.strategy._target_} "
+                "replays samples: give a capacity of at least 1 (or null for no limit)"
+            )

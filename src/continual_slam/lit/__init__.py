@@ -1,0 +1,1 @@
+"""LightningModules: offline pre-training and online adaptation."""

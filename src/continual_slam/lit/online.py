@@ -1,0 +1,170 @@
+"""Online adaptation of one scene as a LightningModule: one training step per incoming frame."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import IterableDataset
+
+from continual_slam.data.types import Frame, Triplet
+from continual_slam.lit.frame_gate import MinDistanceGate
+from continual_slam.lit.triplet_forward import forward_triplet
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.slam.base import SlamBackend
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+
+
+class SceneFrames(IterableDataset):
+    """The frames of one scene in order, for a DataLoader with batch_size=None."""
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+
+    def __iter__(self):
+        for index in range(len(self.scene)):
+            yield self.scene[index]
+
+    def __len__(self) -> int:
+        return len(self.scene)
+
+
+class OnlineAdaptationModule(L.LightningModule):
+    """Runs a strategy over one scene with manual optimisation.
+
+    Each training step receives one incoming Frame. Frames under the min-distance are skipped
+    (their motion carried over). With three used frames (t-2, t-1, t) the strategy's learners are
+    updated `update_cycles` times (see `continual_slam.strategies.base` for the hook order) and
+    the odometry learner's pose (t-1 -> t) goes to the SLAM backend. The second used frame of a
+    scene gets its pose from a forward pass without updates, the first defines the world frame.
+    """
+
+    def __init__(
+        self,
+        strategy: ContinualStrategy,
+        loss: SelfSupervisedLoss,
+        slam: SlamBackend,
+        scene: SceneInfo,
+        update_cycles: int = 5,
+        min_distance_m: float = 0.2,
+        seed: int = 0,
+        stream_step_offset: int = 0,
+    ) -> None:
+        super().__init__()
+        if update_cycles < 1:
+            raise ValueError(f"update_cycles must be at least 1, got {update_cycles}")
+        self.automatic_optimization = False
+        self.strategy = strategy
+        self.learners = strategy.learners  # registered here so they follow the module's device
+        self.loss = loss
+        self.slam = slam
+        self.scene = scene
+        self.update_cycles = update_cycles
+        self.gate = MinDistanceGate(min_distance_m)
+        self.noise_generator = torch.Generator().manual_seed(seed)
+        self.stream_step_offset = stream_step_offset
+        self.window: deque[Frame] = deque(maxlen=3)
+        self.window_distances_m: deque[float] = deque(maxlen=2)
+        self.frames_total = 0
+        self.frames_used = 0
+        self.seconds_adapting = 0.0
+
+    @property
+    def frames_skipped(self) -> int:
+        return self.frames_total - self.frames_used
+
+    def configure_optimizers(self):
+        return [learner.optimizer for learner in self.strategy.updating_learners()]
+
+    def on_train_start(self) -> None:
+        self.gate.reset()
+        self.window.clear()
+        self.window_distances_m.clear()
+        self.slam.reset()
+        self.strategy.on_scene_start(self.scene)
+
+    def on_train_end(self) -> None:
+        self.strategy.on_scene_end(self.scene)
+
+    def training_step(self, frame: Frame, frame_number: int) -> None:
+        self.frames_total += 1
+        distance_m = self.gate.offer(frame)
+        if distance_m is None:
+            return None
+        self.frames_used += 1
+        started = time.perf_counter()
+        self.window.append(frame)
+        if len(self.window) > 1:
+            self.window_distances_m.append(distance_m)
+        if len(self.window) == 1:
+            self.slam.add_frame(frame, None)
+            return None
+        if len(self.window) == 2:
+            T_prev_cur = self._predict_pair(self.window[0], self.window[1])
+        else:
+            triplet = Triplet.from_frames(*self.window, distances_m=tuple(self.window_distances_m))
+            T_prev_cur = self._adapt(triplet.to(self.device))
+        self.slam.add_frame(frame, T_prev_cur)
+        self.seconds_adapting += time.perf_counter() - started
+        return None
+
+    @torch.no_grad()
+    def _predict_pair(self, earlier: Frame, later: Frame) -> np.ndarray:
+        pose_net = self.strategy.odometry_learner().pose_net
+        output = pose_net(earlier.image[None].to(self.device), later.image[None].to(self.device))
+        return torch.linalg.inv(output.T_later_earlier[0]).double().cpu().numpy()
+
+    def _adapt(self, online: Triplet) -> np.ndarray:
+        odometry = self.strategy.odometry_learner()
+        optimizers = self._optimizers_by_learner()
+        T_prev_cur = None
+        metrics: dict[str, float] = {}
+        for learner in self.strategy.updating_learners():
+            batch = self.strategy.prepare_batch(learner, online)
+            optimizer = optimizers[id(learner)]
+            for _ in range(self.update_cycles):
+                prediction = forward_triplet(
+                    learner.depth_net, learner.pose_net, self.loss, batch, self.noise_generator
+                )
+                loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
+                optimizer.zero_grad(set_to_none=True)
+                self.manual_backward(loss)
+                optimizer.step()
+            if learner is odometry:
+                T_prev_cur = prediction.T_prev_cur[0].detach()
+            metrics[f"adapt/{learner.name}/loss"] = float(loss.detach())
+            metrics[f"adapt/{learner.name}/photometric"] = float(prediction.terms.photometric)
+            metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
+        if T_prev_cur is None:
+            with torch.no_grad():
+                prediction = forward_triplet(
+                    odometry.depth_net, odometry.pose_net, self.loss, online, self.noise_generator
+                )
+            T_prev_cur = prediction.T_prev_cur[0]
+        self.strategy.after_frame(online)
+        self._log_frame(metrics, T_prev_cur, online)
+        return T_prev_cur.double().cpu().numpy()
+
+    def _optimizers_by_learner(self) -> dict[int, object]:
+        wrapped = self.optimizers()
+        wrapped = wrapped if isinstance(wrapped, list) else [wrapped]
+        by_optimizer = {id(w.optimizer): w for w in wrapped}
+        return {
+            id(learner): by_optimizer[id(learner.optimizer)]
+            for learner in self.strategy.updating_learners()
+        }
+
+    def _log_frame(
+        self, metrics: dict[str, float], T_prev_cur: torch.Tensor, online: Triplet
+    ) -> None:
+        metrics["adapt/step_m"] = float(T_prev_cur[:3, 3].norm())
+        metrics["adapt/driven_m"] = float(online.distances_m[0, 1])
+        metrics["adapt/frames_used"] = float(self.frames_used)
+        self.log("frames_used", float(self.frames_used), prog_bar=True, logger=False)
+        # Loggers get a step that keeps counting across scenes (the trainer's restarts per scene).
+        step = self.stream_step_offset + self.frames_total
+        for logger in self.loggers:
+            logger.log_metrics(metrics, step=step)

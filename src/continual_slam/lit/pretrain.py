@@ -1,0 +1,87 @@
+"""Offline self-supervised pre-training of DepthNet and PoseNet (paper, implementation details)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import lightning as L
+import torch
+from torch import nn
+
+from continual_slam.data.types import Triplet
+from continual_slam.lit.image_logging import log_image_pairs
+from continual_slam.lit.triplet_forward import forward_triplet
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet
+
+OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
+SchedulerFactory = Callable[[torch.optim.Optimizer], torch.optim.lr_scheduler.LRScheduler]
+
+
+class PretrainModule(L.LightningModule):
+    """Trains both networks end to end on triplets (t-2, t-1, t) with the self-supervised loss.
+
+    optimizer / lr_scheduler are factories (Hydra `_partial_: true`); the paper uses
+    Adam(1e-4, betas 0.9/0.999) with a step decay to 1e-5 after 15 epochs (scheduler per epoch).
+    """
+
+    def __init__(
+        self,
+        depth_net: DepthNet,
+        pose_net: PoseNet,
+        loss: SelfSupervisedLoss,
+        optimizer: OptimizerFactory,
+        lr_scheduler: SchedulerFactory | None = None,
+        log_images_every_n_steps: int = 100,
+        num_logged_images: int = 2,
+    ) -> None:
+        super().__init__()
+        self.depth_net = depth_net
+        self.pose_net = pose_net
+        self.loss = loss
+        self.optimizer_factory = optimizer
+        self.lr_scheduler_factory = lr_scheduler
+        self.log_images_every_n_steps = log_images_every_n_steps
+        self.num_logged_images = num_logged_images
+
+    def _shared_step(self, batch: Triplet, stage: str) -> torch.Tensor:
+        prediction = forward_triplet(self.depth_net, self.pose_net, self.loss, batch)
+        terms = prediction.terms
+        on_step = stage == "pretrain"
+        metrics = {
+            f"{stage}/loss": terms.total,
+            f"{stage}/photometric": terms.photometric,
+            f"{stage}/smoothness": terms.smoothness,
+            f"{stage}/velocity": terms.velocity,
+            f"{stage}/automask_fraction": terms.automask_fraction,
+        }
+        self.log_dict(metrics, on_step=on_step, on_epoch=not on_step, batch_size=batch.batch_size)
+        if on_step and self.log_images_every_n_steps > 0:
+            if self.global_step % self.log_images_every_n_steps == 0 and self.loggers:
+                n = min(self.num_logged_images, batch.batch_size)
+                log_image_pairs(
+                    self.loggers,
+                    f"{stage}/depth",
+                    batch.target[:n],
+                    prediction.depth.disparities[0][:n],
+                    self.global_step,
+                )
+        return terms.total
+
+    def training_step(self, batch: Triplet, batch_idx: int) -> torch.Tensor:
+        loss = self._shared_step(batch, "pretrain")
+        self.log("pretrain/lr", self.optimizers().param_groups[0]["lr"], on_step=True)
+        return loss
+
+    def validation_step(self, batch: Triplet, batch_idx: int) -> torch.Tensor:
+        return self._shared_step(batch, "val")
+
+    def configure_optimizers(self):
+        optimizer = self.optimizer_factory(self.parameters())
+        if self.lr_scheduler_factory is None:
+            return optimizer
+        scheduler = self.lr_scheduler_factory(optimizer)
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"},
+        }

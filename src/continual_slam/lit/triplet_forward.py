@@ -1,0 +1,66 @@
+"""One self-supervised forward pass over a triplet: depth of t-1, poses of both pairs, loss."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from continual_slam.data.types import Triplet
+from continual_slam.geometry import invert_transform
+from continual_slam.losses import LossTerms, SelfSupervisedLoss
+from continual_slam.networks import DepthNet, DepthOutput, PoseNet, PoseOutput
+
+
+@dataclass
+class TripletPrediction:
+    """Network outputs for a triplet (t-2, t-1, t) and the loss they give.
+
+    pose_earlier_target: PoseNet(t-2, t-1), whose T_later_earlier is T_{t-1 <- t-2};
+    pose_target_later: PoseNet(t-1, t), whose T_later_earlier is T_{t <- t-1}.
+    """
+
+    depth: DepthOutput
+    pose_earlier_target: PoseOutput
+    pose_target_later: PoseOutput
+    terms: LossTerms
+
+    @property
+    def T_prev_cur(self) -> Tensor:
+        """(B, 4, 4) pose of camera t in camera t-1's frame: the odometry step for frame t."""
+        return invert_transform(self.pose_target_later.T_later_earlier)
+
+
+def forward_triplet(
+    depth_net: DepthNet,
+    pose_net: PoseNet,
+    loss: SelfSupervisedLoss,
+    triplet: Triplet,
+    generator: torch.Generator | None = None,
+) -> TripletPrediction:
+    """Predict depth D(t-1) and the poses O(t-2 -> t-1), O(t-1 -> t), and compute the loss.
+
+    The sources are warped into the target t-1, so the loss needs T_source_target:
+    T_{t-2 <- t-1} is the inverse of PoseNet(t-2, t-1) and T_{t <- t-1} is PoseNet(t-1, t).
+    """
+    depth = depth_net(triplet.target)
+    pose_earlier_target = pose_net(triplet.earlier, triplet.target)
+    pose_target_later = pose_net(triplet.target, triplet.later)
+    terms = loss(
+        target=triplet.target,
+        sources=[triplet.earlier, triplet.later],
+        T_source_target=[
+            invert_transform(pose_earlier_target.T_later_earlier),
+            pose_target_later.T_later_earlier,
+        ],
+        disparities=depth.disparities,
+        K=triplet.K,
+        distances_m=triplet.distances_m,
+        translations=torch.stack(
+            [pose_earlier_target.translation, pose_target_later.translation], dim=1
+        ),
+        valid_mask=triplet.valid_mask,
+        generator=generator,
+    )
+    return TripletPrediction(depth, pose_earlier_target, pose_target_later, terms)

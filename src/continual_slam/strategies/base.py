@@ -1,0 +1,248 @@
+"""ContinualStrategy: what each online step updates, and what survives from scene to scene.
+
+The online module (`continual_slam.lit.online.OnlineAdaptationModule`) owns the loop; a strategy
+answers narrow questions through hooks and never reaches into the loop. The hooks run in this
+fixed order:
+
+    on_scene_start(scene)                          once, before the scene's first frame
+    for every used frame t, with its online triplet x_t (t-2, t-1, t):
+        for learner in updating_learners():        in the order listed
+            batch = prepare_batch(learner, x_t)    e.g. replay mixing; x_t stays at index 0
+            repeat update_cycles times:
+                prediction = forward pass of learner on batch
+                loss = prediction.terms.total + extra_loss(learner, batch, prediction)
+                backward; learner.optimizer.step()
+        after_frame(x_t)                           e.g. add x_t to the replay buffer
+    on_scene_end(scene)                            once, after the last frame
+
+The odometry of frame t is the pose (t-1 -> t) of `odometry_learner()` on x_t: from its last
+update cycle when it adapts (weights after c - 1 updates on that frame, as the authors do), else
+from a forward pass without gradients. `state_dict` / `load_state_dict` carry everything that
+must survive between scenes and processes (weights, optimisers, buffer, bookkeeping).
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from continual_slam.buffers import ReplayBuffer, ReplaySample
+from continual_slam.data.resize import resize_triplet
+from continual_slam.data.types import Triplet, collate_triplets
+from continual_slam.lit.triplet_forward import TripletPrediction
+from continual_slam.networks import DepthNet, PoseNet, set_requires_grad
+
+OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
+
+STATE_FORMAT = "continual_slam.strategy"
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """The scene being deployed: its name, its environment label, its position in the stream."""
+
+    name: str
+    environment: str
+    index: int
+
+
+class Learner(nn.Module):
+    """A DepthNet + PoseNet pair and, when it adapts, the optimiser over its trainable parameters.
+
+    With freeze_encoders the encoders (and their batch-norm statistics) never change; the whole
+    learner runs in eval mode during adaptation, so batch norm always uses running statistics.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        depth_net: DepthNet,
+        pose_net: PoseNet,
+        optimizer_factory: OptimizerFactory | None,
+        freeze_encoders: bool = True,
+    ) -> None:
+        super().__init__()
+        self.name = name
+        self.depth_net = depth_net
+        self.pose_net = pose_net
+        if freeze_encoders:
+            set_requires_grad(depth_net.encoder, False)
+            set_requires_grad(pose_net.encoder, False)
+        self.eval()
+        trainable = [p for p in self.parameters() if p.requires_grad]
+        self.optimizer = None if optimizer_factory is None else optimizer_factory(trainable)
+
+    @property
+    def adapts(self) -> bool:
+        return self.optimizer is not None
+
+    def train(self, mode: bool = True) -> Learner:
+        # Online adaptation keeps batch norm on running statistics; Lightning calls train()
+        # on the module at fit start, which must not switch that on.
+        return super().train(False)
+
+    def copy_weights_from(self, other: Learner) -> None:
+        """Take the other learner's weights and start a fresh optimiser state."""
+        self.load_state_dict(other.state_dict())
+        if self.optimizer is not None:
+            self.optimizer.state.clear()
+
+    def learner_state(self) -> dict:
+        return {
+            "weights": self.state_dict(),
+            "optimizer": None if self.optimizer is None else self.optimizer.state_dict(),
+        }
+
+    def load_learner_state(self, state: dict) -> None:
+        self.load_state_dict(state["weights"], strict=True)
+        if self.optimizer is not None:
+            if state.get("optimizer") is None:
+                raise ValueError(f"learner {self.name!r}: state has no optimiser to restore")
+            self.optimizer.load_state_dict(state["optimizer"])
+
+
+class ContinualStrategy(ABC):
+    """Base class of every strategy; see the module docstring for the hook order.
+
+    Constructed by Hydra from `conf/strategy/<name>.yaml` (with `_partial_: true`); the run then
+    supplies the initial networks, the optimiser factory and the replay buffer. The learners live
+    in `self.learners` (an nn.ModuleDict the online module registers, so they follow its device).
+    """
+
+    #: whether the strategy draws from / adds to a replay buffer (checked before a run starts)
+    uses_replay: bool = False
+
+    def __init__(
+        self,
+        depth_net: DepthNet,
+        pose_net: PoseNet,
+        optimizer: OptimizerFactory,
+        buffer: ReplayBuffer | None = None,
+        freeze_encoders: bool = True,
+    ) -> None:
+        if self.uses_replay and buffer is None:
+            raise ValueError(f"strategy {type(self).__name__} needs a replay buffer")
+        self.optimizer_factory = optimizer
+        self.freeze_encoders = freeze_encoders
+        self.buffer = buffer if self.uses_replay else None
+        self.seen_environments: list[str] = []
+        self.scene: SceneInfo | None = None
+        self.learners = nn.ModuleDict(self.build_learners(depth_net, pose_net))
+
+    # --- what a strategy must say -------------------------------------------------------------
+    @abstractmethod
+    def build_learners(self, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Learner]:
+        """The learners, built from the initial networks (use `make_learner`)."""
+
+    @abstractmethod
+    def odometry_learner(self) -> Learner:
+        """The learner whose pose is the odometry."""
+
+    # --- hooks with defaults ------------------------------------------------------------------
+    def on_scene_start(self, scene: SceneInfo) -> None:
+        self.scene = scene
+
+    def updating_learners(self) -> list[Learner]:
+        return [learner for learner in self.learners.values() if learner.adapts]
+
+    def prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
+        return online
+
+    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
+        return prediction.terms.total.new_zeros(())
+
+    def after_frame(self, online: Triplet) -> None:
+        """Called once per used frame after all updates."""
+
+    def on_scene_end(self, scene: SceneInfo) -> None:
+        if scene.environment not in self.seen_environments:
+            self.seen_environments.append(scene.environment)
+        self.scene = None
+
+    # --- helpers for subclasses ---------------------------------------------------------------
+    def make_learner(
+        self, name: str, depth_net: DepthNet, pose_net: PoseNet, adapts: bool = True
+    ) -> Learner:
+        return Learner(
+            name,
+            depth_net,
+            pose_net,
+            self.optimizer_factory if adapts else None,
+            freeze_encoders=self.freeze_encoders,
+        )
+
+    def replay_batch(self, online: Triplet) -> Triplet:
+        """The online triplet followed by one buffer sample of every other environment.
+
+        Replay samples are resized to the online image size (intrinsics rescaled with them).
+        """
+        assert self.buffer is not None and self.scene is not None
+        others = [env for env in self.buffer.environments() if env != self.scene.environment]
+        height, width = online.target.shape[-2:]
+        replayed = [
+            resize_triplet(self.buffer.sample(1, environment=env)[0].to_triplet(), height, width)
+            for env in others
+        ]
+        device = online.target.device
+        return collate_triplets([online] + [r.to(device) for r in replayed])
+
+    def add_to_buffer(self, online: Triplet) -> None:
+        """Store the online triplet (with a descriptor when the buffer's policy needs one)."""
+        assert self.buffer is not None and self.scene is not None
+        features = None
+        if self.buffer.needs_features:
+            with torch.no_grad():
+                deepest = self.odometry_learner().depth_net.encode(online.target)[-1]
+            features = deepest.mean(dim=(2, 3))[0]  # mean-pooled layer-4 features, as CoVIO
+        self.buffer.add(ReplaySample.from_triplet(online, self.scene.environment, features))
+
+    # --- state --------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything that must survive between scenes and processes."""
+        return {
+            "format": STATE_FORMAT,
+            "strategy": type(self).__name__,
+            "learners": {name: learner.learner_state() for name, learner in self.learners.items()},
+            "seen_environments": list(self.seen_environments),
+            "buffer": None if self.buffer is None else self.buffer.state_dict(),
+            "extra": self.extra_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("format") != STATE_FORMAT:
+            raise ValueError("not a continual_slam strategy state")
+        if state.get("strategy") != type(self).__name__:
+            raise ValueError(
+                f"strategy state was saved by {state.get('strategy')!r}, "
+                f"not {type(self).__name__!r}"
+            )
+        if set(state["learners"]) != set(self.learners):
+            raise ValueError(
+                f"strategy state holds learners {sorted(state['learners'])}, "
+                f"expected {sorted(self.learners)}"
+            )
+        for name, learner in self.learners.items():
+            learner.load_learner_state(state["learners"][name])
+        self.seen_environments = list(state["seen_environments"])
+        if self.buffer is not None:
+            if state["buffer"] is None:
+                raise ValueError("strategy state has no replay buffer to restore")
+            self.buffer.load_state_dict(state["buffer"])
+        self.load_extra_state(state["extra"])
+
+    def extra_state(self) -> dict:
+        """Strategy-specific state beyond learners and buffer (override together with load)."""
+        return {}
+
+    def load_extra_state(self, state: dict) -> None:
+        """Restore what `extra_state` returned."""
+
+
+def clone_networks(depth_net: DepthNet, pose_net: PoseNet) -> tuple[DepthNet, PoseNet]:
+    """Independent copies (a second learner must not share parameters with the first)."""
+    return copy.deepcopy(depth_net), copy.deepcopy(pose_net)

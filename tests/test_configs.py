@@ -1,0 +1,81 @@
+"""Every config composes, and registries and config groups agree in both directions."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+import yaml
+from hydra.utils import get_class
+from tests.testing.configs import CONF_DIR, compose_config, config_options
+
+from continual_slam.registry import REGISTRIES
+
+REGISTRY_GROUPS = {
+    "datasets": "dataset",
+    "strategies": "strategy",
+    "buffers": "buffer",
+    "slam": "slam",
+}
+ALL_GROUPS = [
+    "dataset",
+    "stream",
+    "model",
+    "loss",
+    "strategy",
+    "buffer",
+    "slam",
+    "trainer",
+    "logger",
+    "experiment",
+]
+
+
+@pytest.mark.parametrize("group", ALL_GROUPS)
+def test_every_group_has_an_option(group):
+    assert config_options(group), f"conf/{group}/ has no option"
+
+
+@pytest.mark.parametrize(
+    "group, option",
+    [(g, o) for g in ALL_GROUPS for o in config_options(g)],
+)
+def test_every_option_composes_with_train(group, option):
+    cfg = compose_config("train", [f"{group}={option}"])
+    assert cfg.task == "adapt"
+
+
+@pytest.mark.parametrize("group", ["dataset", "model", "loss", "trainer", "logger", "experiment"])
+def test_pretrain_composes_with_every_option(group):
+    for option in config_options(group):
+        cfg = compose_config("pretrain", [f"{group}={option}"])
+        assert cfg.task == "pretrain"
+
+
+@pytest.mark.parametrize("kind, group", sorted(REGISTRY_GROUPS.items()))
+def test_registered_names_and_config_files_agree(kind, group):
+    registry = REGISTRIES[kind]
+    assert set(registry.names()) == set(config_options(group)), (
+        f"registered {kind} and conf/{group}/*.yaml differ"
+    )
+    for name in registry.names():
+        target = yaml.safe_load((CONF_DIR / group / f"{name}.yaml").read_text())["_target_"]
+        assert get_class(target) is registry.get(name), f"conf/{group}/{name}.yaml targets {target}"
+
+
+def test_train_py_prints_the_composed_job_config(repo_root, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "train.py", "--cfg", "job"],
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "HYDRA_FULL_ERROR": "1"},
+    )
+    assert result.returncode == 0, result.stderr
+    printed = yaml.safe_load(result.stdout)
+    assert printed["task"] == "adapt"
+    assert printed["loss"]["_target_"] == "continual_slam.losses.SelfSupervisedLoss"
+    assert set(REGISTRY_GROUPS.values()) <= set(printed)
