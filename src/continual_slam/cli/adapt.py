@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+import warnings
 from pathlib import Path
 
 import lightning as L
@@ -49,6 +50,8 @@ def build_strategy(cfg: DictConfig) -> ContinualStrategy:
 def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     """Deploy over `cfg.stream.scenes`; returns the path of summary.json."""
     validate_adaptation_config(cfg)
+    # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
+    warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     L.seed_everything(cfg.seed, workers=True)
     strategy = build_strategy(cfg)
     loss = instantiate(cfg.loss)

@@ -8,7 +8,7 @@ from omegaconf import DictConfig
 from continual_slam.registry import REGISTRIES
 
 
-def _check_registered(cfg: DictConfig, group: str, kind: str) -> None:
+def _check_registered(cfg: DictConfig, group: str, kind: str, singular: str) -> None:
     node = cfg.get(group)
     if node is None or "_target_" not in node:
         return
@@ -23,7 +23,7 @@ def _check_registered(cfg: DictConfig, group: str, kind: str) -> None:
         ) from None
     if cls not in dict(registry.items()).values():
         raise ValueError(
-            f"{group}._target_ {target!r} is not a registered {kind[:-1]}; "
+            f"{group}._target_ {target!r} is not a registered {singular}; "
             f"registered: {', '.join(registry.names())}"
         )
 
@@ -41,9 +41,9 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         )
     if not cfg.stream.get("scenes"):
         raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
-    _check_registered(cfg, "strategy", "strategies")
-    _check_registered(cfg, "buffer", "buffers")
-    _check_registered(cfg, "slam", "slam")
+    _check_registered(cfg, "strategy", "strategies", "strategy")
+    _check_registered(cfg, "buffer", "buffers", "replay buffer")
+    _check_registered(cfg, "slam", "slam", "SLAM backend")
     buffer = cfg.get("buffer")
     strategy_cls = get_class(str(cfg.strategy._target_))
     if getattr(strategy_cls, "uses_replay", False) and buffer is not None:

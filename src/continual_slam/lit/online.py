@@ -136,7 +136,9 @@ class OnlineAdaptationModule(L.LightningModule):
             if learner is odometry:
                 T_prev_cur = prediction.T_prev_cur[0].detach()
             metrics[f"adapt/{learner.name}/loss"] = float(loss.detach())
-            metrics[f"adapt/{learner.name}/photometric"] = float(prediction.terms.photometric)
+            metrics[f"adapt/{learner.name}/photometric"] = float(
+                prediction.terms.photometric.detach()
+            )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
         if T_prev_cur is None:
             with torch.no_grad():

@@ -103,7 +103,9 @@ class Learner(nn.Module):
         if self.optimizer is not None:
             if state.get("optimizer") is None:
                 raise ValueError(f"learner {self.name!r}: state has no optimiser to restore")
-            self.optimizer.load_state_dict(state["optimizer"])
+            # Optimizer.load_state_dict keeps the given moment tensors and then updates them in
+            # place: copy, or the source state (and any other learner loaded from it) drifts.
+            self.optimizer.load_state_dict(copy.deepcopy(state["optimizer"]))
 
 
 class ContinualStrategy(ABC):

@@ -1,0 +1,93 @@
+"""The deployment job end to end: outputs, state, resume and config validation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from omegaconf import open_dict
+from tests.testing.configs import compose_config
+
+from continual_slam.cli.adapt import run_adaptation
+from continual_slam.run_state import load_run_state
+
+TWO_SCENES = [
+    "experiment=smoke",
+    "logger=none",
+    "adaptation.update_cycles=2",
+    "dataset.num_frames=6",
+    "dataset.height=32",
+    "dataset.width=64",
+]
+
+
+def _config(overrides: list[str], scene_seeds=(0, 1)):
+    cfg = compose_config("train", overrides)
+    with open_dict(cfg):
+        cfg.trainer.enable_progress_bar = False
+        cfg.stream.scenes = [
+            {**cfg.dataset, "seed": s, "environment": f"env{s}"} for s in scene_seeds
+        ]
+    return cfg
+
+
+def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
+    cfg = _config(TWO_SCENES + ["strategy=dual"])
+    summary_path = run_adaptation(cfg, tmp_path)
+    summary = json.loads(summary_path.read_text())["scenes"]
+    assert [row["scene"] for row in summary] == ["00_env0_toy_00", "01_env1_toy_01"]
+    for row in summary:
+        folder = tmp_path / "scenes" / row["scene"]
+        trajectory = (folder / "trajectory.txt").read_text().splitlines()
+        indices = (folder / "frame_indices.txt").read_text().split()
+        metrics = json.loads((folder / "metrics.json").read_text())
+        assert len(trajectory) == len(indices) == metrics["frames_used"] == 6
+        assert all(len(line.split()) == 12 for line in trajectory)
+        assert metrics["t_err_percent"] is None  # a few metres: no 100 m segment
+        assert metrics["ate_m"] >= 0 and metrics["frames_skipped"] == 0
+        assert (folder / "trajectory.png").stat().st_size > 0
+    strategy_state, progress = load_run_state(tmp_path / "state")
+    assert progress.completed_scenes == ["00_env0_toy_00", "01_env1_toy_01"]
+    assert strategy_state["seen_environments"] == ["env0", "env1"]
+    assert len(strategy_state["buffer"]["entries"]) == 2 * 4  # every adapted online triplet
+
+
+def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path):
+    uninterrupted = tmp_path / "full"
+    run_adaptation(_config(TWO_SCENES + ["strategy=general"]), uninterrupted)
+    interrupted = tmp_path / "interrupted"
+    run_adaptation(_config(TWO_SCENES + ["strategy=general"], scene_seeds=(0,)), interrupted)
+    resumed_summary = run_adaptation(_config(TWO_SCENES + ["strategy=general"]), interrupted)
+    assert len(json.loads(resumed_summary.read_text())["scenes"]) == 2
+    full_state, _ = load_run_state(uninterrupted / "state")
+    resumed_state, progress = load_run_state(interrupted / "state")
+    assert progress.completed_scenes == ["00_env0_toy_00", "01_env1_toy_01"]
+    for key, value in full_state["learners"]["network"]["weights"].items():
+        assert torch.equal(value, resumed_state["learners"]["network"]["weights"][key]), key
+    assert (uninterrupted / "scenes/01_env1_toy_01/trajectory.txt").read_text() == (
+        interrupted / "scenes/01_env1_toy_01/trajectory.txt"
+    ).read_text()
+
+
+def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
+    run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,)), tmp_path)
+    with pytest.raises(ValueError, match="use a new run folder"):
+        run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(5,)), tmp_path)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("adaptation.update_cycles=0", "update_cycles must be at least 1"),
+        ("adaptation.min_distance_m=-1", "min_distance_m must be non-negative"),
+        ("buffer.capacity=0", "buffer.capacity is 0"),
+        ("strategy._target_=builtins.dict", "not a registered strategy"),
+    ],
+)
+def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override, message):
+    cfg = _config(TWO_SCENES + ["strategy=dual", "buffer=reservoir", override])
+    with pytest.raises(ValueError, match=message):
+        run_adaptation(cfg, tmp_path)
+    assert not (tmp_path / "scenes").exists()

@@ -1,0 +1,73 @@
+"""Building strategies and running them over tiny scenes in tests."""
+
+from __future__ import annotations
+
+import functools
+
+import lightning as L
+import torch
+from torch.utils.data import DataLoader
+
+from continual_slam.buffers import UnboundedBuffer
+from continual_slam.data.toy import ToyScene
+from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.registry import STRATEGIES
+from continual_slam.slam import OdometryBackend
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+
+HEIGHT, WIDTH = 32, 64
+
+
+def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> ToyScene:
+    return ToyScene(
+        num_frames=num_frames, height=HEIGHT, width=WIDTH, seed=seed, environment=environment
+    )
+
+
+def make_strategy(name: str, seed: int = 0, buffer=None) -> ContinualStrategy:
+    torch.manual_seed(seed)
+    cls = STRATEGIES.get(name)
+    if buffer is None and cls.uses_replay:
+        buffer = UnboundedBuffer(seed=seed)
+    return cls(
+        depth_net=DepthNet(),
+        pose_net=PoseNet(),
+        optimizer=functools.partial(torch.optim.Adam, lr=1e-4),
+        buffer=buffer,
+    )
+
+
+def run_scene(
+    strategy: ContinualStrategy,
+    scene,
+    index: int = 0,
+    update_cycles: int = 2,
+    min_distance_m: float = 0.2,
+    seed: int = 0,
+) -> OnlineAdaptationModule:
+    """Deploy the strategy on one scene under a real Lightning Trainer; returns the module."""
+    module = OnlineAdaptationModule(
+        strategy,
+        SelfSupervisedLoss(),
+        OdometryBackend(),
+        SceneInfo(name=scene.name, environment=scene.environment, index=index),
+        update_cycles=update_cycles,
+        min_distance_m=min_distance_m,
+        seed=seed,
+    )
+    trainer = L.Trainer(
+        accelerator="cpu",
+        max_epochs=1,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+    )
+    trainer.fit(module, DataLoader(SceneFrames(scene), batch_size=None))
+    return module
+
+
+def parameters_of(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
