@@ -132,6 +132,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
                 optimizer.zero_grad(set_to_none=True)
                 self.manual_backward(loss)
+                self.strategy.after_backward(learner)
                 optimizer.step()
             if learner is odometry:
                 T_prev_cur = prediction.T_prev_cur[0].detach()

@@ -11,7 +11,9 @@ fixed order:
             repeat update_cycles times:
                 prediction = forward pass of learner on batch
                 loss = prediction.terms.total + extra_loss(learner, batch, prediction)
-                backward; learner.optimizer.step()
+                backward
+                after_backward(learner)            gradients in .grad, before the step
+                learner.optimizer.step()
         after_frame(x_t)                           e.g. add x_t to the replay buffer
     on_scene_end(scene)                            once, after the last frame
 
@@ -157,6 +159,9 @@ class ContinualStrategy(ABC):
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         return prediction.terms.total.new_zeros(())
+
+    def after_backward(self, learner: Learner) -> None:
+        """Called after each backward pass, before the optimiser step (e.g. Fisher estimates)."""
 
     def after_frame(self, online: Triplet) -> None:
         """Called once per used frame after all updates."""
