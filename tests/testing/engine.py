@@ -52,7 +52,7 @@ def run_scene(
         strategy,
         SelfSupervisedLoss(),
         OdometryBackend(),
-        SceneInfo(name=scene.name, environment=scene.environment, index=index),
+        SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
         update_cycles=update_cycles,
         min_distance_m=min_distance_m,
         seed=seed,

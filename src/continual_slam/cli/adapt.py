@@ -65,7 +65,9 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     summary = _read_summary(output_dir)
     for index, scene_cfg in enumerate(cfg.stream.scenes):
         scene = instantiate(scene_cfg)
-        info = SceneInfo(name=str(scene.name), environment=str(scene.environment), index=index)
+        info = SceneInfo(
+            name=str(scene.scene_name), environment=str(scene.environment), index=index
+        )
         folder_name = f"{index:02d}_{info.environment}_{info.name}"
         if index < len(progress.completed_scenes):
             if progress.completed_scenes[index] != folder_name:

@@ -98,7 +98,7 @@ class ToyScene:
         if num_frames < 3:
             raise ValueError(f"a scene needs at least 3 frames for one triplet, got {num_frames}")
         rng = np.random.default_rng(seed)
-        self.name = f"toy_{seed:02d}"
+        self.scene_name = f"toy_{seed:02d}"
         self.environment = environment
         self.height, self.width = height, width
         self.boxes_dir = None if boxes_dir is None else Path(boxes_dir)
