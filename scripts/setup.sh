@@ -17,13 +17,21 @@ if [ ! -x "$CSLAM_VENV/bin/python" ]; then
 fi
 
 stamp_file="$CSLAM_VENV/.continual_slam-install"
-wanted_stamp="$(sha256sum "$CSLAM_ROOT/pyproject.toml" | cut -d' ' -f1) $CSLAM_ROOT $CSLAM_TORCH_SPEC"
+shopt -s nullglob
+CSLAM_PLUGINS=("$CSLAM_ROOT"/plugins/*/)
+shopt -u nullglob
+project_files=("$CSLAM_ROOT/pyproject.toml" "${CSLAM_PLUGINS[@]/%/pyproject.toml}")
+wanted_stamp="$(cat "${project_files[@]}" | sha256sum | cut -d' ' -f1) $CSLAM_ROOT $CSLAM_TORCH_SPEC"
 if [ "$(cat "$stamp_file" 2>/dev/null)" != "$wanted_stamp" ]; then
   echo "[setup] installing continual_slam into $CSLAM_VENV (first run takes a few minutes)"
   "$CSLAM_VENV/bin/python" -m pip install --quiet --upgrade pip
   # shellcheck disable=SC2086
   "$CSLAM_VENV/bin/python" -m pip install --quiet $CSLAM_TORCH_SPEC
   "$CSLAM_VENV/bin/python" -m pip install --quiet -e "$CSLAM_ROOT[dev]"
+  # The example plugins are installed too, so their tests run with the suite.
+  for plugin in "${CSLAM_PLUGINS[@]}"; do
+    "$CSLAM_VENV/bin/python" -m pip install --quiet -e "$plugin"
+  done
   echo "$wanted_stamp" > "$stamp_file"
 fi
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 import yaml
 from hydra.utils import get_class
-from tests.testing.configs import CONF_DIR, compose_config, config_options
+from tests.testing.configs import compose_config, config_options
 
 from continual_slam.registry import REGISTRIES
 
@@ -58,11 +58,11 @@ def test_pretrain_composes_with_every_option(group):
 def test_registered_names_and_config_files_agree(kind, group):
     registry = REGISTRIES[kind]
     assert set(registry.names()) == set(config_options(group)), (
-        f"registered {kind} and conf/{group}/*.yaml differ"
+        f"registered {kind} and the {group} options on Hydra's search path differ"
     )
     for name in registry.names():
-        target = yaml.safe_load((CONF_DIR / group / f"{name}.yaml").read_text())["_target_"]
-        assert get_class(target) is registry.get(name), f"conf/{group}/{name}.yaml targets {target}"
+        target = compose_config("train", [f"{group}={name}"])[group]["_target_"]
+        assert get_class(target) is registry.get(name), f"{group}={name} targets {target}"
 
 
 def test_train_py_prints_the_composed_job_config(repo_root, tmp_path):
