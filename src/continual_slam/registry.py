@@ -89,7 +89,14 @@ class Registry:
         return name in self._entries
 
 
-DATASETS = Registry("datasets", ("continual_slam.data.toy",))
+DATASETS = Registry(
+    "datasets",
+    (
+        "continual_slam.data.toy",
+        "continual_slam.data.kitti_odometry",
+        "continual_slam.synthetic.dataset",
+    ),
+)
 STRATEGIES = Registry("strategies", ("continual_slam.strategies",))
 BUFFERS = Registry("buffers", ("continual_slam.buffers",))
 SLAM_BACKENDS = Registry("slam_backends", ("continual_slam.slam",))

@@ -5,17 +5,27 @@ from __future__ import annotations
 import argparse
 import sys
 
+from continual_slam.cli.synth import add_synth_parser
 from continual_slam.registry import REGISTRIES
+
+LISTABLE = sorted([*REGISTRIES, "environments"])
 
 
 def _list(args: argparse.Namespace) -> int:
-    kinds = [args.kind] if args.kind else sorted(REGISTRIES)
+    kinds = [args.kind] if args.kind else LISTABLE
     for kind in kinds:
-        registry = REGISTRIES[kind]
         print(f"{kind}:")
-        for name, cls in registry.items():
-            summary = (cls.__doc__ or "").strip().splitlines()
-            print(f"  {name:<16} {summary[0] if summary else ''}")
+        if kind == "environments":
+            from continual_slam.synthetic.environments import list_environments
+
+            entries = list_environments()
+        else:
+            entries = [
+                (name, ((cls.__doc__ or "").strip().splitlines() or [""])[0])
+                for name, cls in REGISTRIES[kind].items()
+            ]
+        for name, summary in entries:
+            print(f"  {name:<16} {summary}")
     return 0
 
 
@@ -27,8 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     listing = commands.add_parser("list", help="list registered components")
-    listing.add_argument("kind", nargs="?", choices=sorted(REGISTRIES), help="one kind only")
+    listing.add_argument("kind", nargs="?", choices=LISTABLE, help="one kind only")
     listing.set_defaults(handler=_list)
+    add_synth_parser(commands)
     return parser
 
 

@@ -1,0 +1,309 @@
+"""A sequence in the KITTI odometry layout, read frame by frame.
+
+Layout (what the KITTI odometry benchmark ships, plus two optional synthetic extras)::
+
+    ROOT/sequences/XX/image_2/NNNNNN.png   colour images (or image_0/: grayscale, -> 3 channels)
+    ROOT/sequences/XX/calib.txt            rows "P0: 12 numbers" ... (3x4 projection matrices)
+    ROOT/sequences/XX/times.txt            one timestamp in seconds per image
+    ROOT/sequences/XX/speed.txt            optional: speed in m/s per image
+    ROOT/sequences/XX/depth/NNNNNN.npy     optional: float32 z-depth in metres (inf: sky)
+    ROOT/poses/XX.txt                      optional ground truth: camera-to-world 3x4 per image
+
+Intrinsics come from the P row of the image folder's camera (P2 for image_2, P0 for image_0),
+rescaled to the configured image size. Images are decoded lazily, one per item.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import Tensor
+from torch.utils.data import Dataset
+
+from continual_slam.data.types import Frame
+from continual_slam.geometry import rescale_intrinsics
+from continual_slam.registry import DATASETS
+
+log = logging.getLogger(__name__)
+
+SPEED_SOURCES = ("file", "poses")
+CAMERAS = {"image_2": "P2", "image_0": "P0"}
+
+
+class DatasetFormatError(ValueError):
+    """A dataset file that is missing or malformed; the message names the file (and line)."""
+
+
+def read_number_rows(path: Path, columns: int) -> np.ndarray:
+    """(rows, columns) float64 table of a whitespace-separated text file; blank lines skipped."""
+    rows = []
+    for line_number, line in enumerate(path.read_text().splitlines(), start=1):
+        words = line.split()
+        if not words:
+            continue
+        if len(words) != columns:
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: expected {columns} number(s), got {len(words)}"
+            )
+        try:
+            values = [float(word) for word in words]
+        except ValueError:
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: not a number in {line.strip()!r}"
+            ) from None
+        if not all(np.isfinite(values)):
+            raise DatasetFormatError(f"{path}, line {line_number}: non-finite value")
+        rows.append(values)
+    return np.asarray(rows, np.float64).reshape(len(rows), columns)
+
+
+def read_calibration(path: Path) -> dict[str, np.ndarray]:
+    """Projection matrices (3, 4) by name ("P0" ... "P3") of a KITTI calib.txt."""
+    if not path.is_file():
+        raise DatasetFormatError(f"calibration file {path} not found")
+    matrices = {}
+    for line_number, line in enumerate(path.read_text().splitlines(), start=1):
+        key, colon, rest = line.partition(":")
+        key = key.strip()
+        if not colon or not (key.startswith("P") and key[1:].isdigit()):
+            continue  # other rows (Tr, R0_rect, ...) are not needed here
+        try:
+            values = [float(word) for word in rest.split()]
+        except ValueError:
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: row {key} holds a value that is not a number"
+            ) from None
+        if len(values) != 12:
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: row {key} needs 12 numbers, got {len(values)}"
+            )
+        matrices[key] = np.asarray(values).reshape(3, 4)
+    return matrices
+
+
+def speeds_from_poses(T_world_cam: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """(N,) speed in m/s by central differences of positions over time (one-sided at ends)."""
+    if len(times_s) < 2:
+        raise ValueError("deriving speed from poses needs at least two frames")
+    positions = T_world_cam[:, :3, 3]
+    return np.linalg.norm(np.gradient(positions, times_s, axis=0), axis=1)
+
+
+@DATASETS.register("kitti")
+class KittiOdometrySequence(Dataset):
+    """One sequence in the KITTI odometry layout; items are Frames in frame order.
+
+    root: the folder holding sequences/ and poses/; sequence: "06" (ints are zero-padded);
+    height / width: output image size (None: the files' size); camera: "auto" (image_2 if
+    present, else image_0), "image_2" or "image_0"; speed_source: "file" (speed.txt) or
+    "poses" (derived from ground-truth poses and times); environment: the label of the domain
+    the scene belongs to (continual learning keeps one replay share per label).
+
+    Attributes: times_s, speeds_mps (N,); K (3, 3) at height x width;
+    ground_truth_T_world_cam (N, 4, 4) or None; environment, scene_name.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        sequence: str | int,
+        height: int | None = None,
+        width: int | None = None,
+        camera: str = "auto",
+        speed_source: str = "file",
+        environment: str = "kitti",
+    ) -> None:
+        self.root = Path(root).expanduser()
+        self.sequence = f"{sequence:02d}" if isinstance(sequence, int) else str(sequence)
+        self.environment = environment
+        self.scene_name = f"{environment}_{self.sequence}"
+        sequence_dir = self.root / "sequences" / self.sequence
+        if not sequence_dir.is_dir():
+            raise DatasetFormatError(f"sequence folder {sequence_dir} not found")
+        self.image_dir = self._image_dir(sequence_dir, camera)
+        self.image_paths = sorted(self.image_dir.glob("*.png"))
+        if not self.image_paths:
+            raise DatasetFormatError(f"no PNG images in {self.image_dir}")
+        count = len(self.image_paths)
+
+        self.times_s = self._column(sequence_dir / "times.txt", count, required=True)
+        steps = np.diff(self.times_s)
+        if (steps <= 0).any():
+            line = int(np.flatnonzero(steps <= 0)[0]) + 2
+            raise DatasetFormatError(
+                f"{sequence_dir / 'times.txt'}, line {line}: timestamps must increase"
+            )
+        self.ground_truth_T_world_cam = self._poses(self.root / "poses" / f"{self.sequence}.txt")
+        self.speed_source = speed_source
+        self.speeds_mps = self._speeds(sequence_dir, speed_source, count)
+
+        first = self._decode(self.image_paths[0])
+        self.native_size = first.shape[:2]
+        self.height = int(height) if height is not None else self.native_size[0]
+        self.width = int(width) if width is not None else self.native_size[1]
+        projection = self._projection(sequence_dir / "calib.txt")
+        K_native = torch.as_tensor(projection[:, :3], dtype=torch.float64)
+        self.K = rescale_intrinsics(
+            K_native, self.width / self.native_size[1], self.height / self.native_size[0]
+        ).float()
+        depth_dir = sequence_dir / "depth"
+        self.depth_paths = (
+            [depth_dir / f"{path.stem}.npy" for path in self.image_paths]
+            if depth_dir.is_dir()
+            else None
+        )
+
+    # --- reading the files -------------------------------------------------------------------
+
+    @staticmethod
+    def _image_dir(sequence_dir: Path, camera: str) -> Path:
+        if camera == "auto":
+            for name in CAMERAS:
+                if (sequence_dir / name).is_dir():
+                    return sequence_dir / name
+            raise DatasetFormatError(
+                f"{sequence_dir} has neither image_2/ (colour) nor image_0/ (grayscale)"
+            )
+        if camera not in CAMERAS:
+            raise ValueError(f"camera must be auto, {' or '.join(CAMERAS)}; got {camera!r}")
+        if not (sequence_dir / camera).is_dir():
+            raise DatasetFormatError(f"image folder {sequence_dir / camera} not found")
+        return sequence_dir / camera
+
+    def _projection(self, calib_path: Path) -> np.ndarray:
+        matrices = read_calibration(calib_path)
+        wanted = CAMERAS[self.image_dir.name]
+        if wanted in matrices:
+            return matrices[wanted]
+        other = "P0" if wanted == "P2" else "P2"
+        if other in matrices:
+            log.warning(
+                "%s has no %s row; using %s for %s", calib_path, wanted, other, self.image_dir.name
+            )
+            return matrices[other]
+        raise DatasetFormatError(f"{calib_path} has no {wanted} (or {other}) row")
+
+    @staticmethod
+    def _column(path: Path, count: int, required: bool) -> np.ndarray | None:
+        if not path.is_file():
+            if required:
+                raise DatasetFormatError(f"{path} not found")
+            return None
+        values = read_number_rows(path, 1)[:, 0]
+        if len(values) != count:
+            raise DatasetFormatError(
+                f"{path} has {len(values)} rows but the sequence has {count} images"
+            )
+        return values
+
+    def _poses(self, path: Path) -> np.ndarray | None:
+        if not path.is_file():
+            return None
+        rows = read_number_rows(path, 12)
+        if len(rows) != len(self.image_paths):
+            raise DatasetFormatError(
+                f"{path} has {len(rows)} poses but the sequence has {len(self.image_paths)} images"
+            )
+        T = np.tile(np.eye(4), (len(rows), 1, 1))
+        T[:, :3, :] = rows.reshape(-1, 3, 4)
+        return T
+
+    def _speeds(self, sequence_dir: Path, speed_source: str, count: int) -> np.ndarray:
+        if speed_source not in SPEED_SOURCES:
+            raise ValueError(
+                f"speed_source must be one of {', '.join(SPEED_SOURCES)}; got {speed_source!r}"
+            )
+        if speed_source == "poses":
+            if self.ground_truth_T_world_cam is None:
+                raise DatasetFormatError(
+                    f"speed_source='poses' needs ground truth at "
+                    f"{self.root / 'poses' / (self.sequence + '.txt')}, which is missing"
+                )
+            return speeds_from_poses(self.ground_truth_T_world_cam, self.times_s)
+        path = sequence_dir / "speed.txt"
+        if not path.is_file():
+            raise DatasetFormatError(
+                f"{path} not found. Real KITTI ships no speed file: pass speed_source='poses' to "
+                "derive speed from the ground-truth poses and times"
+            )
+        speeds = self._column(path, count, required=True)
+        if (speeds < 0).any():
+            line = int(np.flatnonzero(speeds < 0)[0]) + 1
+            raise DatasetFormatError(f"{path}, line {line}: speed must not be negative")
+        return speeds
+
+    @staticmethod
+    def _decode(path: Path) -> np.ndarray:
+        """(H, W, 3) float32 RGB in [0, 1]; grayscale is replicated to three channels."""
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise DatasetFormatError(f"cannot decode image {path}")
+        scale = 65535.0 if image.dtype == np.uint16 else 255.0
+        if image.ndim == 2:
+            image = np.repeat(image[..., None], 3, axis=2)
+        elif image.shape[2] == 4:
+            image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB)
+        else:
+            image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        return image.astype(np.float32) / np.float32(scale)
+
+    def _resize(self, array: np.ndarray, nearest: bool) -> np.ndarray:
+        if array.shape[:2] == (self.height, self.width):
+            return array
+        if nearest:  # depth must not be blended across object boundaries
+            interpolation = cv2.INTER_NEAREST
+        elif self.height < array.shape[0]:
+            interpolation = cv2.INTER_AREA
+        else:
+            interpolation = cv2.INTER_LINEAR
+        return cv2.resize(array, (self.width, self.height), interpolation=interpolation)
+
+    # --- the dataset -------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.image_paths)
+
+    def __getitem__(self, index: int) -> Frame:
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"frame {index} outside the sequence's {len(self)} frames")
+        index = index % len(self)
+        image = self._decode(self.image_paths[index])
+        if image.shape[:2] != tuple(self.native_size):
+            raise DatasetFormatError(
+                f"{self.image_paths[index]} is {image.shape[1]}x{image.shape[0]}, the sequence's "
+                f"first image {self.native_size[1]}x{self.native_size[0]}"
+            )
+        image = self._resize(image, nearest=False)
+        return Frame(
+            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
+            K=self.K.clone(),
+            timestamp_s=float(self.times_s[index]),
+            speed_mps=float(self.speeds_mps[index]),
+            index=index,
+        )
+
+    def __iter__(self):
+        for index in range(len(self)):
+            yield self[index]
+
+    @property
+    def has_depth(self) -> bool:
+        return self.depth_paths is not None
+
+    def depth_m(self, index: int) -> Tensor | None:
+        """(1, H, W) float32 ground-truth z-depth in metres (inf: sky), or None without depth."""
+        if self.depth_paths is None:
+            return None
+        path = self.depth_paths[index]
+        if not path.is_file():
+            raise DatasetFormatError(f"depth file {path} not found")
+        depth = np.load(path)
+        if depth.ndim != 2 or depth.shape != tuple(self.native_size):
+            raise DatasetFormatError(
+                f"{path} has shape {depth.shape}, expected the image size {tuple(self.native_size)}"
+            )
+        return torch.from_numpy(self._resize(depth.astype(np.float32), nearest=True))[None]
