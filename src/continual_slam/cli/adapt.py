@@ -187,7 +187,8 @@ def format_summary_table(summary: list[dict]) -> str:
     """A plain-text table: one row per scene with its errors and frame counts."""
 
     def cell(value, fmt: str) -> str:
-        return "-" if value is None else format(value, fmt)
+        width = int(fmt.split(".")[0])
+        return f"{'-':>{width}}" if value is None else format(value, fmt)
 
     header = f"{'scene':<36} {'t_err %':>8} {'r_err':>8} {'ATE m':>8} {'used':>6} {'s/frame':>8}"
     rows = [header, "-" * len(header)]
