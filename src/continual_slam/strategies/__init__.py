@@ -3,6 +3,7 @@
 from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo
 from continual_slam.strategies.dual import DualNetworkStrategy
 from continual_slam.strategies.ewc import EwcStrategy
+from continual_slam.strategies.offline import OfflineStrategy
 from continual_slam.strategies.single_network import ExpertStrategy, FixedStrategy, GeneralStrategy
 
 __all__ = [
@@ -13,5 +14,6 @@ __all__ = [
     "FixedStrategy",
     "GeneralStrategy",
     "Learner",
+    "OfflineStrategy",
     "SceneInfo",
 ]
