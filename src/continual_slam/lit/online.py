@@ -103,7 +103,7 @@ class OnlineAdaptationModule(L.LightningModule):
             self.slam.add_frame(frame, None)
             return None
         if len(self.window) == 2:
-            T_prev_cur = self._predict_pair(self.window[0], self.window[1])
+            T_prev_cur = self._predict_pose(self.window[0].image[None], self.window[1].image[None])
         else:
             triplet = Triplet.from_frames(*self.window, distances_m=tuple(self.window_distances_m))
             T_prev_cur = self._adapt(triplet.to(self.device))
@@ -112,15 +112,16 @@ class OnlineAdaptationModule(L.LightningModule):
         return None
 
     @torch.no_grad()
-    def _predict_pair(self, earlier: Frame, later: Frame) -> np.ndarray:
+    def _predict_pose(self, earlier: torch.Tensor, later: torch.Tensor) -> np.ndarray:
+        """(4, 4) T_prev_cur from the odometry learner's PoseNet alone; images (1, 3, H, W)."""
         pose_net = self.strategy.odometry_learner().pose_net
-        output = pose_net(earlier.image[None].to(self.device), later.image[None].to(self.device))
+        output = pose_net(earlier.to(self.device), later.to(self.device))
         return torch.linalg.inv(output.T_later_earlier[0]).double().cpu().numpy()
 
     def _adapt(self, online: Triplet) -> np.ndarray:
         odometry = self.strategy.odometry_learner()
         optimizers = self._optimizers_by_learner()
-        T_prev_cur = None
+        T_prev_cur: np.ndarray | None = None
         metrics: dict[str, float] = {}
         for learner in self.strategy.updating_learners():
             batch = self.strategy.prepare_batch(learner, online)
@@ -135,21 +136,17 @@ class OnlineAdaptationModule(L.LightningModule):
                 self.strategy.after_backward(learner)
                 optimizer.step()
             if learner is odometry:
-                T_prev_cur = prediction.T_prev_cur[0].detach()
+                T_prev_cur = prediction.T_prev_cur[0].detach().double().cpu().numpy()
             metrics[f"adapt/{learner.name}/loss"] = float(loss.detach())
             metrics[f"adapt/{learner.name}/photometric"] = float(
                 prediction.terms.photometric.detach()
             )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
-        if T_prev_cur is None:
-            with torch.no_grad():
-                prediction = forward_triplet(
-                    odometry.depth_net, odometry.pose_net, self.loss, online, self.noise_generator
-                )
-            T_prev_cur = prediction.T_prev_cur[0]
         self.strategy.after_frame(online)
+        if T_prev_cur is None:  # the odometry learner does not adapt: its pose is all we need
+            T_prev_cur = self._predict_pose(online.target, online.later)
         self._log_frame(metrics, T_prev_cur, online)
-        return T_prev_cur.double().cpu().numpy()
+        return T_prev_cur
 
     def _optimizers_by_learner(self) -> dict[int, object]:
         wrapped = self.optimizers()
@@ -161,9 +158,9 @@ class OnlineAdaptationModule(L.LightningModule):
         }
 
     def _log_frame(
-        self, metrics: dict[str, float], T_prev_cur: torch.Tensor, online: Triplet
+        self, metrics: dict[str, float], T_prev_cur: np.ndarray, online: Triplet
     ) -> None:
-        metrics["adapt/step_m"] = float(T_prev_cur[:3, 3].norm())
+        metrics["adapt/step_m"] = float(np.linalg.norm(T_prev_cur[:3, 3]))
         metrics["adapt/driven_m"] = float(online.distances_m[0, 1])
         metrics["adapt/frames_used"] = float(self.frames_used)
         self.log("frames_used", float(self.frames_used), prog_bar=True, logger=False)
