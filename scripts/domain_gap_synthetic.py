@@ -5,10 +5,11 @@
 
 DepthNet and PoseNet are trained with the self-supervised loss on keyframe triplets of a few
 scenes of each training environment (every environment's networks from the same initial weights),
-then evaluated (photometric loss, no gradient) on a held-out scene of every environment. Image
-content alone changes the loss (dark or noisy images score differently), so the fair comparison
-is within a column: on environment E, networks pre-trained on E should beat networks pre-trained
-elsewhere. The last lines give that ratio (foreign loss / own loss; above 1 is a domain gap).
+then evaluated (photometric loss, no gradient) on a held-out scene of every environment. A row
+compares environments for one set of networks (the issue's check: higher loss elsewhere than on
+its own environment), but image content alone moves the loss too (dark or noisy images score
+differently). A column removes that: on environment E, do networks pre-trained on E beat networks
+pre-trained elsewhere? The last lines give that ratio (foreign loss / own loss).
 """
 
 from __future__ import annotations
@@ -144,8 +145,9 @@ def main() -> None:
     for own in args.train_envs:
         foreign = [env for env in args.train_envs if env != own]
         gaps[own] = {env: losses[env][own] / losses[own][own] for env in foreign}
-        described = ", ".join(f"{env}'s {ratio:.2f}x" for env, ratio in gaps[own].items())
-        print(f"  on {own}: its own networks {losses[own][own]:.4f}; {described} that")
+        if foreign:
+            described = ", ".join(f"{env}'s {ratio:.2f}x" for env, ratio in gaps[own].items())
+            print(f"  on {own}: its own networks {losses[own][own]:.4f}; {described} that")
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(

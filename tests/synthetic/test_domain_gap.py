@@ -11,6 +11,7 @@ PRETRAINING_ENVIRONMENT = "cityscapes_like"
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # about 2 minutes on an idle 2-core machine, far more when it is busy
 def test_pretrained_networks_do_worse_on_other_environments(repo_root, tmp_path):
     result = tmp_path / "gap.json"
     command = [
