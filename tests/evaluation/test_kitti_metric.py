@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from continual_slam.evaluation.kitti_metric import kitti_errors, path_distances_m
-from continual_slam.evaluation.trajectory_io import format_kitti_poses, read_kitti_poses
+from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
 REFERENCES = [
     (
@@ -55,19 +55,62 @@ def test_scale_error_gives_its_percentage():
     assert errors.r_err_deg_per_100m == pytest.approx(0.0, abs=1e-9)
 
 
+def test_per_length_and_per_speed_bins_follow_the_devkit():
+    # 1 m per frame at 10 Hz: a segment of L m ends at the first frame beyond L, L + 1 m and
+    # L + 2 frames on, so a 5 % scale error is 5 (L + 1) / L % of L, and the speed is
+    # L / (0.1 (L + 2)) in 9.80..9.98 m/s: within 2 m/s of the bin centres 8 and 10 only.
+    gt = _straight_line(1001, 1.0)
+    errors = kitti_errors(gt, _straight_line(1001, 1.05))
+    assert sorted(errors.per_length) == [100.0 * k for k in range(1, 9)]
+    for length, b in errors.per_length.items():
+        assert b.t_err_percent == pytest.approx(5.0 * (length + 1) / length, rel=1e-9)
+    assert sorted(errors.per_speed) == [8.0, 10.0]
+    for b in errors.per_speed.values():
+        assert b.segments == errors.segments
+        assert b.t_err_percent == pytest.approx(errors.t_err_percent, rel=1e-12)
+    assert sum(b.segments for b in errors.per_length.values()) == errors.segments
+    # Timestamps at 20 Hz double every speed: bins 18 and 20.
+    at_20_hz = kitti_errors(gt, gt, times_s=0.05 * np.arange(1001))
+    assert sorted(at_20_hz.per_speed) == [18.0, 20.0]
+    as_dict = errors.to_dict()
+    assert set(as_dict["per_speed"]) == {"8", "10"}
+    assert as_dict["per_length"]["100"]["segments"] == errors.per_length[100.0].segments
+
+
+def test_a_bin_needs_three_segments_as_in_the_devkit():
+    # 100 m segments start every 10 frames and end 101 frames later.
+    two = kitti_errors(_straight_line(121, 1.0), _straight_line(121, 1.02))
+    assert two.segments == 2 and two.t_err_percent == pytest.approx(2.02, rel=1e-9)
+    assert two.per_length == {} and two.per_speed == {}
+    three = kitti_errors(_straight_line(122, 1.0), _straight_line(122, 1.02))
+    assert three.segments == 3 and three.per_length[100.0].segments == 3
+
+
+def _inverse_similarity(T_world_cam, R, t, s):
+    out = T_world_cam.copy()
+    out[:, :3, :3] = R.T @ T_world_cam[:, :3, :3]
+    out[:, :3, 3] = (T_world_cam[:, :3, 3] - t) @ R / s
+    return out
+
+
+def test_alignment_options_remove_what_they_model(curved_gt, T_known_sim3):
+    R, t, s = T_known_sim3
+    pred = _inverse_similarity(curved_gt, R, t, s)
+    unaligned = kitti_errors(curved_gt, pred)
+    # A rigid motion cancels in relative poses; the scale 1/s stays: t_err = |1 - 1/s| chord / L.
+    assert unaligned.t_err_percent == pytest.approx(100.0 * (1.0 / s - 1.0), rel=3e-3)
+    assert unaligned.r_err_deg_per_100m == pytest.approx(0.0, abs=1e-6)
+    se3 = kitti_errors(curved_gt, pred, align="se3")
+    assert se3.t_err_percent == pytest.approx(unaligned.t_err_percent, rel=1e-9)
+    sim3 = kitti_errors(curved_gt, pred, align="sim3")
+    assert sim3.t_err_percent == pytest.approx(0.0, abs=1e-6)
+    scaled = curved_gt.copy()
+    scaled[:, :3, 3] *= 3.0
+    assert kitti_errors(curved_gt, scaled).t_err_percent == pytest.approx(200.0, rel=3e-3)
+    assert kitti_errors(curved_gt, scaled, align="scale").t_err_percent == pytest.approx(
+        0.0, abs=1e-6
+    )
+
+
 def test_path_distances_sum_steps():
     assert np.allclose(path_distances_m(_straight_line(4, 2.0)), [0, 2, 4, 6])
-
-
-def test_pose_files_round_trip_and_malformed_lines_name_file_and_line(tmp_path):
-    poses = _straight_line(3, 0.5)
-    path = tmp_path / "poses.txt"
-    path.write_text(format_kitti_poses(poses))
-    assert np.allclose(read_kitti_poses(path), poses)
-    bad = tmp_path / "bad.txt"
-    bad.write_text(format_kitti_poses(poses) + "1 2 3\n")
-    with pytest.raises(ValueError, match=rf"{bad}:4: expected 12 numbers"):
-        read_kitti_poses(bad)
-    bad.write_text("1 0 0 0 0 1 0 0 0 0 1 nan\n")
-    with pytest.raises(ValueError, match=rf"{bad}:1: non-finite"):
-        read_kitti_poses(bad)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from continual_slam.cli.eval import add_eval_parser
 from continual_slam.cli.synth import add_synth_parser
 from continual_slam.registry import REGISTRIES
 
@@ -40,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     listing.add_argument("kind", nargs="?", choices=LISTABLE, help="one kind only")
     listing.set_defaults(handler=_list)
     add_synth_parser(commands)
+    add_eval_parser(commands)
     return parser
 
 

@@ -1,1 +1,1 @@
-"""Evaluation: KITTI odometry errors, trajectory files (AQ / RQ and reports build on these)."""
+"""Evaluation: KITTI odometry errors, alignment, ATE / RPE (evo), AQ / RQ, trajectory files."""

@@ -5,6 +5,12 @@ ground-truth path; a segment exists only where the path beyond its start is long
 length (its last frame is the first one strictly beyond); error = inv(pred_delta) * gt_delta with
 delta = inv(T_first) * T_last; t_err = translation norm / length, r_err = rotation angle / length;
 both averaged over all segments and reported in % and deg/100 m.
+
+Breakdowns as the devkit plots them (`saveErrorPlots`): per segment length; per speed in bins
+centred on 2, 4, ..., 24 m/s holding the segments within 2 m/s of the centre (so neighbouring
+bins overlap and a segment counts in up to two); a bin only where it holds at least 3 segments.
+A segment's speed is its length over its duration (the devkit assumes 10 Hz: 0.1 s per frame of
+the segment, both ends counted).
 """
 
 from __future__ import annotations
@@ -13,8 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from continual_slam.evaluation.alignment import align_trajectory
+
 SEGMENT_LENGTHS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 STEP_FRAMES = 10
+SPEED_BIN_CENTRES_MPS = tuple(float(v) for v in range(2, 25, 2))
+SPEED_BIN_HALF_WIDTH_MPS = 2.0
+MIN_SEGMENTS_PER_BIN = 3
 
 
 @dataclass
@@ -29,23 +40,41 @@ class SegmentErrors:
 
 
 @dataclass
-class KittiErrors:
-    """Averages over all segments, None when the path is shorter than the shortest segment."""
+class BinErrors:
+    """Averages over the segments of one length or speed bin (%, deg/100 m, count)."""
 
-    t_err_percent: float | None
-    r_err_deg_per_100m: float | None
+    t_err_percent: float
+    r_err_deg_per_100m: float
     segments: int
-    per_length: dict[float, tuple[float, float]] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
             "t_err_percent": self.t_err_percent,
             "r_err_deg_per_100m": self.r_err_deg_per_100m,
             "segments": self.segments,
-            "per_length": {
-                f"{length:g}": {"t_err_percent": t, "r_err_deg_per_100m": r}
-                for length, (t, r) in self.per_length.items()
-            },
+        }
+
+
+@dataclass
+class KittiErrors:
+    """Averages over all segments, None when the path is shorter than the shortest segment.
+
+    per_length: segment length (m) -> its bin; per_speed: bin centre (m/s) -> its bin.
+    """
+
+    t_err_percent: float | None
+    r_err_deg_per_100m: float | None
+    segments: int
+    per_length: dict[float, BinErrors] = field(default_factory=dict)
+    per_speed: dict[float, BinErrors] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "t_err_percent": self.t_err_percent,
+            "r_err_deg_per_100m": self.r_err_deg_per_100m,
+            "segments": self.segments,
+            "per_length": {f"{k:g}": v.to_dict() for k, v in self.per_length.items()},
+            "per_speed": {f"{k:g}": v.to_dict() for k, v in self.per_speed.items()},
         }
 
 
@@ -108,23 +137,40 @@ def segment_errors(
     )
 
 
+def _bin(segments: SegmentErrors, members: np.ndarray) -> BinErrors:
+    return BinErrors(
+        t_err_percent=float(segments.t_err[members].mean() * 100.0),
+        r_err_deg_per_100m=float(np.degrees(segments.r_err_rad_per_m[members].mean()) * 100.0),
+        segments=int(members.sum()),
+    )
+
+
 def kitti_errors(
-    gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, times_s: np.ndarray | None = None
+    gt_T_world_cam: np.ndarray,
+    pred_T_world_cam: np.ndarray,
+    times_s: np.ndarray | None = None,
+    align: str = "none",
 ) -> KittiErrors:
-    """t_err (%) and r_err (deg/100 m) averaged over all segments, with a per-length breakdown."""
+    """t_err (%) and r_err (deg/100 m) averaged over all segments, with the devkit breakdowns.
+
+    Both trajectories (N, 4, 4); align: none, scale, se3 or sim3 (see evaluation.alignment),
+    applied to the prediction before the segments are measured.
+    """
+    pred_T_world_cam = align_trajectory(gt_T_world_cam, pred_T_world_cam, align)
     segments = segment_errors(gt_T_world_cam, pred_T_world_cam, times_s=times_s)
     if not len(segments.t_err):
         return KittiErrors(None, None, 0)
-
-    def scaled(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
-        return float(t.mean() * 100.0), float(np.degrees(r.mean()) * 100.0)
-
-    per_length = {
-        float(length): scaled(
-            segments.t_err[segments.length_m == length],
-            segments.r_err_rad_per_m[segments.length_m == length],
-        )
-        for length in np.unique(segments.length_m)
-    }
-    t_err, r_err = scaled(segments.t_err, segments.r_err_rad_per_m)
-    return KittiErrors(t_err, r_err, len(segments.t_err), per_length)
+    overall = _bin(segments, np.ones(len(segments.t_err), bool))
+    per_length = {}
+    for length in SEGMENT_LENGTHS_M:
+        members = np.abs(segments.length_m - length) < 1.0
+        if members.sum() >= MIN_SEGMENTS_PER_BIN:
+            per_length[length] = _bin(segments, members)
+    per_speed = {}
+    for centre in SPEED_BIN_CENTRES_MPS:
+        members = np.abs(segments.speed_mps - centre) < SPEED_BIN_HALF_WIDTH_MPS
+        if members.sum() >= MIN_SEGMENTS_PER_BIN:
+            per_speed[centre] = _bin(segments, members)
+    return KittiErrors(
+        overall.t_err_percent, overall.r_err_deg_per_100m, overall.segments, per_length, per_speed
+    )

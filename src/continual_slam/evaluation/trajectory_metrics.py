@@ -1,27 +1,112 @@
-"""Per-scene trajectory errors without alignment (the method is metric): ATE and RPE."""
+"""ATE and RPE through evo, and the per-scene metrics of a run (no alignment: the method is metric).
+
+evo's trajectory classes are built from copies and its in-place alignment is never used: the
+prediction is aligned beforehand by evaluation.alignment, so no caller's array is mutated.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from evo.core import filters, metrics
+from evo.core.trajectory import PosePath3D
 
+from continual_slam.evaluation.alignment import align_trajectory
 from continual_slam.evaluation.kitti_metric import kitti_errors
 
+STATISTICS = ("rmse", "mean", "median", "std", "min", "max")
+DELTA_UNITS = ("frames", "meters")
+RPE_RELATIONS = {
+    "translation": metrics.PoseRelation.translation_part,
+    "rotation": metrics.PoseRelation.rotation_angle_deg,
+}
 
-def absolute_trajectory_error_m(gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray) -> float:
-    """RMSE of position differences, both (N, 4, 4) starting in the same world frame."""
-    diff = gt_T_world_cam[:, :3, 3] - pred_T_world_cam[:, :3, 3]
-    return float(np.sqrt((diff**2).sum(axis=1).mean()))
+
+def _paths(
+    gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, align: str
+) -> tuple[PosePath3D, PosePath3D]:
+    pred = align_trajectory(gt_T_world_cam, pred_T_world_cam, align)
+    gt = np.array(gt_T_world_cam, np.float64, copy=True)
+    return PosePath3D(poses_se3=list(gt)), PosePath3D(poses_se3=list(pred))
 
 
-def relative_translation_error_m(gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray) -> float:
-    """RMSE of the translation error of consecutive relative poses (RPE, delta = 1 frame)."""
-    if len(gt_T_world_cam) < 2:
-        return float("nan")
-    inv = np.linalg.inv
-    gt_steps = inv(gt_T_world_cam[:-1]) @ gt_T_world_cam[1:]
-    pred_steps = inv(pred_T_world_cam[:-1]) @ pred_T_world_cam[1:]
-    error = inv(pred_steps) @ gt_steps
-    return float(np.sqrt((np.linalg.norm(error[:, :3, 3], axis=1) ** 2).mean()))
+def _statistics(metric: metrics.PE) -> dict:
+    values = metric.get_all_statistics()
+    return {**{name: float(values[name]) for name in STATISTICS}, "count": len(metric.error)}
+
+
+def _ape(gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, align: str) -> metrics.APE:
+    ape = metrics.APE(metrics.PoseRelation.translation_part)
+    ape.process_data(_paths(gt_T_world_cam, pred_T_world_cam, align))
+    return ape
+
+
+def ape_errors(
+    gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, align: str = "none"
+) -> np.ndarray:
+    """(N,) position error (m) of each aligned predicted pose, both (N, 4, 4): evo's APE."""
+    return _ape(gt_T_world_cam, pred_T_world_cam, align).error
+
+
+def ape_statistics(
+    gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, align: str = "none"
+) -> dict:
+    """evo's APE (translation part, m): rmse, mean, median, std, min, max and count (N)."""
+    return _statistics(_ape(gt_T_world_cam, pred_T_world_cam, align))
+
+
+def _rpe(
+    gt_T_world_cam: np.ndarray,
+    pred_T_world_cam: np.ndarray,
+    delta: float,
+    delta_unit: str,
+    relation: str,
+    align: str,
+) -> metrics.RPE:
+    if delta_unit not in DELTA_UNITS:
+        raise ValueError(f"unknown delta unit {delta_unit!r}; choose frames or meters")
+    if relation not in RPE_RELATIONS:
+        raise ValueError(f"unknown relation {relation!r}; choose {' or '.join(RPE_RELATIONS)}")
+    if not delta > 0 or (delta_unit == "frames" and float(delta) != int(delta)):
+        raise ValueError(f"delta must be positive (a whole number of frames), got {delta}")
+    rpe = metrics.RPE(
+        RPE_RELATIONS[relation],
+        delta=float(delta),
+        delta_unit=metrics.Unit[delta_unit],
+        all_pairs=False,
+    )
+    try:
+        rpe.process_data(_paths(gt_T_world_cam, pred_T_world_cam, align))
+    except filters.FilterException as error:
+        raise ValueError(str(error)) from None
+    return rpe
+
+
+def rpe_errors(
+    gt_T_world_cam: np.ndarray,
+    pred_T_world_cam: np.ndarray,
+    delta: float = 1,
+    delta_unit: str = "frames",
+    relation: str = "translation",
+    align: str = "none",
+) -> np.ndarray:
+    """(M,) evo's RPE of consecutive pose pairs delta frames or metres apart, both (N, 4, 4).
+
+    relation "translation" gives metres, "rotation" degrees. As in evo, pairs are picked along
+    the prediction (the KITTI devkit picks segments along the ground truth) and start at pose 0.
+    """
+    return _rpe(gt_T_world_cam, pred_T_world_cam, delta, delta_unit, relation, align).error
+
+
+def rpe_statistics(
+    gt_T_world_cam: np.ndarray,
+    pred_T_world_cam: np.ndarray,
+    delta: float = 1,
+    delta_unit: str = "frames",
+    relation: str = "translation",
+    align: str = "none",
+) -> dict:
+    """Statistics of rpe_errors: rmse, mean, median, std, min, max and count (pairs)."""
+    return _statistics(_rpe(gt_T_world_cam, pred_T_world_cam, delta, delta_unit, relation, align))
 
 
 def scene_trajectory_metrics(
@@ -30,15 +115,17 @@ def scene_trajectory_metrics(
     """t_err / r_err (None when the scene is shorter than 100 m), ATE and RPE of one scene.
 
     Both trajectories hold the used frames only; the ground truth is re-expressed in the frame of
-    its first pose, as the prediction starts at the identity.
+    its first pose, as the prediction starts at the identity. ate_m is the unaligned APE RMSE,
+    rpe_trans_m the RMSE of the frame-to-frame RPE (NaN for a single frame).
     """
     gt = np.linalg.inv(gt_T_world_cam[0]) @ gt_T_world_cam
     kitti = kitti_errors(gt, pred_T_world_cam, times_s)
+    rpe = rpe_statistics(gt, pred_T_world_cam)["rmse"] if len(gt) > 1 else float("nan")
     return {
         "t_err_percent": kitti.t_err_percent,
         "r_err_deg_per_100m": kitti.r_err_deg_per_100m,
         "kitti_segments": kitti.segments,
-        "ate_m": absolute_trajectory_error_m(gt, pred_T_world_cam),
-        "rpe_trans_m": relative_translation_error_m(gt, pred_T_world_cam),
+        "ate_m": ape_statistics(gt, pred_T_world_cam)["rmse"],
+        "rpe_trans_m": rpe,
         "path_length_m": float(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1).sum()),
     }
