@@ -1,0 +1,198 @@
+"""Dense coloured point map: keyframe depth back-projected along the (optimised) trajectory.
+
+Each keyframe's points are kept in its own camera frame, so the map follows the pose graph when
+it is re-optimised; they are placed in the world only on export. Memory stays bounded: a
+keyframe's cloud is voxel-downsampled when it arrives, and when all clouds together exceed
+``max_points`` every cloud is thinned to every second point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from continual_slam.geometry import backproject
+
+_PLY_VERTEX = np.dtype(
+    [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")]
+)
+
+
+def voxel_downsample(
+    points: np.ndarray, colours: np.ndarray, voxel_size_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One point per occupied voxel: the mean position and colour of the points in it.
+
+    points: (P, 3) metres; colours: (P, 3) uint8; returns (Q, 3) float32 and (Q, 3) uint8, Q <= P,
+    ordered by voxel index.
+    """
+    if len(points) == 0:
+        return points.astype(np.float32).reshape(0, 3), colours.astype(np.uint8).reshape(0, 3)
+    cells = np.floor(points / voxel_size_m).astype(np.int64)
+    _, inverse, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+
+    def mean(values: np.ndarray) -> np.ndarray:
+        sums = np.stack(
+            [np.bincount(inverse, values[:, c], minlength=len(counts)) for c in range(3)], -1
+        )
+        return sums / counts[:, None]
+
+    return (
+        mean(points.astype(np.float64)).astype(np.float32),
+        np.round(mean(colours.astype(np.float64))).astype(np.uint8),
+    )
+
+
+class DenseMap:
+    """Coloured points of every ``keyframe_every``-th used frame.
+
+    Pixels with depth in [min_depth_m, max_depth_m] are kept (the far limit drops sky and the
+    least reliable predicted depth); voxel_size_m: the grid of the per-keyframe and the final
+    downsampling; max_points: bound on the points held (about 15 bytes each).
+    """
+
+    def __init__(
+        self,
+        keyframe_every: int = 5,
+        voxel_size_m: float = 0.2,
+        min_depth_m: float = 0.5,
+        max_depth_m: float = 30.0,
+        max_points: int = 2_000_000,
+    ) -> None:
+        if keyframe_every < 1 or max_points < 1:
+            raise ValueError("keyframe_every and max_points must be at least 1")
+        if not voxel_size_m > 0 or not 0 <= min_depth_m < max_depth_m:
+            raise ValueError("need voxel_size_m > 0 and 0 <= min_depth_m < max_depth_m")
+        self.keyframe_every = keyframe_every
+        self.voxel_size_m = voxel_size_m
+        self.min_depth_m = min_depth_m
+        self.max_depth_m = max_depth_m
+        self.max_points = max_points
+        self.reset()
+
+    def reset(self) -> None:
+        self._clouds: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # key -> points_cam, colours
+
+    @property
+    def num_points(self) -> int:
+        return sum(len(points) for points, _ in self._clouds.values())
+
+    @property
+    def keys(self) -> list[int]:
+        return sorted(self._clouds)
+
+    def is_keyframe(self, key: int) -> bool:
+        return key % self.keyframe_every == 0
+
+    @torch.no_grad()
+    def add_keyframe(self, key: int, image: Tensor, depth: Tensor, K: Tensor) -> None:
+        """image: (3, H, W) in [0, 1]; depth: (1, H, W) z-depth in metres; K: (3, 3)."""
+        depth = depth.detach().float().cpu()
+        points = backproject(depth[None], torch.linalg.inv(K.detach().float().cpu())[None])[0]
+        colours = (image.detach().float().cpu().clamp(0, 1) * 255).round().to(torch.uint8)
+        z = depth[0]
+        keep = torch.isfinite(z) & (z >= self.min_depth_m) & (z <= self.max_depth_m)
+        points_cam, colours = voxel_downsample(
+            points[keep].numpy(), colours.permute(1, 2, 0)[keep].numpy(), self.voxel_size_m
+        )
+        self._clouds[key] = (points_cam, colours)
+        while self.num_points > self.max_points:
+            self._clouds = {k: (p[::2], c[::2]) for k, (p, c) in self._clouds.items()}
+
+    def world_points(self, T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All keyframes' points in the world along T_world_cam (N, 4, 4), indexed by key,
+        voxel-downsampled once more: (P, 3) float32 metres and (P, 3) uint8 colours."""
+        if not self._clouds:
+            return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
+        placed, colours = [], []
+        for key, (points_cam, rgb) in sorted(self._clouds.items()):
+            T = np.asarray(T_world_cam[key], np.float64)
+            placed.append(points_cam @ T[:3, :3].T + T[:3, 3])
+            colours.append(rgb)
+        return voxel_downsample(np.concatenate(placed), np.concatenate(colours), self.voxel_size_m)
+
+
+def ply_bytes(points: np.ndarray, colours: np.ndarray, binary: bool = True) -> bytes:
+    """A PLY file of coloured vertices: points (P, 3) float, colours (P, 3) uint8."""
+    if points.shape != colours.shape or points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points {points.shape} and colours {colours.shape} must both be (P, 3)")
+    fmt = "binary_little_endian" if binary else "ascii"
+    header = (
+        f"ply\nformat {fmt} 1.0\ncomment continual_slam dense map, metres, world = first camera\n"
+        f"element vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+    )
+    vertices = np.empty(len(points), _PLY_VERTEX)
+    for c, name in enumerate("xyz"):
+        vertices[name] = points[:, c]
+    for c, name in enumerate(("red", "green", "blue")):
+        vertices[name] = colours[:, c]
+    if binary:
+        return header.encode() + vertices.tobytes()
+    rows = "".join(
+        f"{v['x']:.6g} {v['y']:.6g} {v['z']:.6g} {v['red']} {v['green']} {v['blue']}\n"
+        for v in vertices
+    )
+    return (header + rows).encode()
+
+
+def read_ply(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Points (P, 3) float32 and colours (P, 3) uint8 of a PLY written by :func:`ply_bytes`."""
+    data = Path(path).read_bytes()
+    end = data.find(b"end_header\n")
+    if not data.startswith(b"ply\n") or end < 0:
+        raise ValueError(f"{path} is not a PLY file")
+    header = data[:end].decode("ascii").splitlines()
+    fmt = next(line.split()[1] for line in header if line.startswith("format"))
+    count = next(int(line.split()[2]) for line in header if line.startswith("element vertex"))
+    body = data[end + len(b"end_header\n") :]
+    if fmt == "binary_little_endian":
+        vertices = np.frombuffer(body, _PLY_VERTEX, count=count)
+    elif fmt == "ascii":
+        table = np.loadtxt(body.decode("ascii").splitlines(), ndmin=2).reshape(-1, 6)
+        vertices = np.empty(len(table), _PLY_VERTEX)
+        for c, name in enumerate(_PLY_VERTEX.names):
+            vertices[name] = table[:, c]
+    else:
+        raise ValueError(f"{path}: unsupported PLY format {fmt!r}")
+    points = np.stack([vertices[n] for n in ("x", "y", "z")], -1).astype(np.float32)
+    colours = np.stack([vertices[n] for n in ("red", "green", "blue")], -1).astype(np.uint8)
+    return points, colours
+
+
+def plot_map_top_down(
+    path: Path,
+    points: np.ndarray,
+    colours: np.ndarray,
+    T_world_cam: np.ndarray,
+    title: str,
+    max_points: int = 200_000,
+) -> None:
+    """Bird's-eye PNG (x right, z forward, as the trajectory plot) of the coloured map with the
+    trajectory on top; higher points are drawn over lower ones (y points down)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stride = max(1, int(np.ceil(len(points) / max_points)))
+    points, colours = points[::stride], colours[::stride]
+    order = np.argsort(-points[:, 1], kind="stable")
+    figure, axes = plt.subplots(figsize=(7, 7))
+    axes.scatter(
+        points[order, 0], points[order, 2], c=colours[order] / 255.0, s=2.0, marker=".", lw=0
+    )
+    axes.plot(T_world_cam[:, 0, 3], T_world_cam[:, 2, 3], "r-", lw=1, label="trajectory")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("z [m]")
+    axes.set_title(title)
+    axes.axis("equal")
+    axes.legend(loc="best")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)

@@ -1,0 +1,270 @@
+"""The pose-graph backend (paper sec. 4, Fig. 3): loop detection, verification, gtsam, map.
+
+Per used frame: an odometry edge enters the graph, the frame's place descriptor is compared with
+the scene's earlier ones, and a proposed loop gets its transform from the PoseNet, is verified
+photometrically with the DepthNet's depth, and enters the graph as a robust edge, after which the
+graph is optimised. Every ``keyframe_every``-th frame's depth goes into the dense map.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import Counter
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.data.types import Frame
+from continual_slam.evaluation.trajectory_io import format_kitti_poses
+from continual_slam.geometry import invert_transform
+from continual_slam.registry import SLAM_BACKENDS
+from continual_slam.slam.base import SlamBackend
+from continual_slam.slam.dense_map import DenseMap, plot_map_top_down, ply_bytes
+from continual_slam.slam.loop_detector import (
+    Descriptor,
+    LoopCandidate,
+    LoopDetector,
+    LoopNet,
+    build_descriptor,
+)
+from continual_slam.slam.loop_verification import ACCEPTED, PhotometricVerifier
+from continual_slam.slam.pose_graph import PoseGraph
+
+log = logging.getLogger(__name__)
+
+
+@torch.no_grad()
+def loop_transform(pose_net: nn.Module, image_earlier: Tensor, image_later: Tensor) -> np.ndarray:
+    """(4, 4) float64 T_earlier_later of a loop pair, images (1, 3, H, W) in [0, 1].
+
+    The PoseNet takes the pair in temporal order and returns T_later_earlier (earlier-camera
+    points into the later camera); the loop edge needs the later camera in the earlier frame, its
+    inverse. (The authors' code inserts T_later_earlier itself, the inverted edge.)
+    """
+    T_later_earlier = pose_net(image_earlier, image_later).T_later_earlier[0]
+    return invert_transform(T_later_earlier.double()).cpu().numpy()
+
+
+@dataclass
+class LoopRecord:
+    """One loop candidate as loops.json lists it: scene frame indices and graph keys of both
+    frames, similarity, verdict (``accepted`` or the rejection reason), the verification's
+    numbers and the loop transform T_earlier_later (None when not finite)."""
+
+    frame_earlier: int
+    frame_later: int
+    key_earlier: int
+    key_later: int
+    similarity: float
+    reason: str
+    photometric_error: float | None
+    overlap: float | None
+    T_earlier_later: list[list[float]] | None
+
+    @property
+    def accepted(self) -> bool:
+        return self.reason == ACCEPTED
+
+
+def _device(module: nn.Module) -> torch.device:
+    parameter = next(module.parameters(), None)
+    return torch.device("cpu") if parameter is None else parameter.device
+
+
+@contextmanager
+def _inference(*modules: nn.Module) -> Iterator[None]:
+    """No gradients and eval mode (batch norm must not update running statistics), restoring
+    every submodule's mode afterwards: the networks belong to the learner."""
+    modes = [(m, m.training) for module in modules for m in module.modules()]
+    try:
+        for module in modules:
+            module.eval()
+        with torch.no_grad():
+            yield
+    finally:
+        for m, training in modes:
+            m.training = training
+
+
+@SLAM_BACKENDS.register("gtsam")
+class GtsamBackend(SlamBackend):
+    """Pose graph SLAM over one scene at a time.
+
+    detector / verifier / dense_map: the parts (defaults when None); pose_graph: a factory of
+    the scene's PoseGraph (Hydra ``_partial_``); loopnet_weights_path: torchvision
+    mobilenet_v3_small ImageNet state dict for LoopNet, None to fall back to the depth encoder's
+    pooled features (logged); descriptor: replaces both (any (B, 3, H, W) -> (B, D) callable);
+    ply_binary: binary (compact) or ASCII map.ply.
+
+    Holds every used frame's image as uint8 (3 H W bytes each) for loop transforms.
+    """
+
+    def __init__(
+        self,
+        detector: LoopDetector | None = None,
+        verifier: PhotometricVerifier | None = None,
+        pose_graph: Callable[[], PoseGraph] = PoseGraph,
+        dense_map: DenseMap | None = None,
+        loopnet_weights_path: str | Path | None = None,
+        descriptor: Descriptor | None = None,
+        ply_binary: bool = True,
+    ) -> None:
+        self.detector = detector if detector is not None else LoopDetector()
+        self.verifier = verifier if verifier is not None else PhotometricVerifier()
+        self.pose_graph_factory = pose_graph
+        self.dense_map = dense_map if dense_map is not None else DenseMap()
+        self.loopnet = None if loopnet_weights_path is None else LoopNet(loopnet_weights_path)
+        self._fixed_descriptor = descriptor
+        self.ply_binary = ply_binary
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the scene, and its networks: set_networks() must follow."""
+        self._depth_net: nn.Module | None = None
+        self._pose_net: nn.Module | None = None
+        self._descriptor: Descriptor | None = None
+        self.graph = self.pose_graph_factory()
+        self.detector.reset()
+        self.dense_map.reset()
+        self._indices: list[int] = []
+        self._odometry: list[np.ndarray] = []
+        self._images: list[Tensor] = []
+        self.loops: list[LoopRecord] = []
+
+    def set_networks(self, depth_net: nn.Module, pose_net: nn.Module) -> None:
+        self._depth_net, self._pose_net = depth_net, pose_net
+        if self._fixed_descriptor is not None:
+            self._descriptor = self._fixed_descriptor
+        else:
+            if self.loopnet is not None:
+                self.loopnet.to(_device(depth_net))
+            self._descriptor = build_descriptor(self.loopnet, depth_net)
+
+    def add_frame(self, frame: Frame, T_prev_cur: np.ndarray | None) -> None:
+        if self._depth_net is None or self._pose_net is None or self._descriptor is None:
+            raise RuntimeError(
+                "the gtsam backend needs set_networks(depth_net, pose_net) after reset() and "
+                "before the scene's first add_frame()"
+            )
+        if T_prev_cur is None:
+            if len(self.graph):
+                raise ValueError("only the first frame of a scene may come without odometry")
+            self.graph.add_first()
+            self._odometry.append(np.eye(4))
+        else:
+            if not len(self.graph):
+                raise ValueError("the first frame of a scene defines the world frame: no odometry")
+            T_prev_cur = np.asarray(T_prev_cur, np.float64)
+            if T_prev_cur.shape != (4, 4) or not np.all(np.isfinite(T_prev_cur)):
+                raise ValueError(f"frame {frame.index}: odometry must be a finite (4, 4) transform")
+            self.graph.add_odometry(T_prev_cur)
+            self._odometry.append(self._odometry[-1] @ T_prev_cur)
+        key = len(self.graph) - 1
+        self._indices.append(frame.index)
+        self._images.append((frame.image.detach().cpu().clamp(0, 1) * 255).round().to(torch.uint8))
+
+        device = _device(self._depth_net)
+        image = frame.image.detach()[None].float().to(device)
+        with _inference(self._depth_net, self._pose_net):
+            candidate = self.detector.add(self._descriptor(image)[0])
+            keyframe = self.dense_map.is_keyframe(key)
+            depth = self._depth_net(image).depth[0] if keyframe or candidate else None
+            if keyframe:
+                self.dense_map.add_keyframe(key, frame.image, depth, frame.K)
+            if candidate is not None:
+                self._consider_loop(candidate, frame, image, depth)
+
+    def _consider_loop(
+        self, candidate: LoopCandidate, frame: Frame, image: Tensor, depth: Tensor
+    ) -> None:
+        """Loop transform, verification and, when accepted, the edge and an optimisation."""
+        j, i = candidate.key_earlier, candidate.key_later
+        image_earlier = self._images[j].to(image.device).float()[None] / 255.0
+        T_earlier_later = loop_transform(self._pose_net, image_earlier, image)
+        valid_mask = None if frame.valid_mask is None else frame.valid_mask.to(image.device)
+        check = self.verifier(
+            image[0], image_earlier[0], depth, frame.K.to(image.device), T_earlier_later, valid_mask
+        )
+        finite = bool(np.all(np.isfinite(T_earlier_later)))
+        self.loops.append(
+            LoopRecord(
+                frame_earlier=self._indices[j],
+                frame_later=self._indices[i],
+                key_earlier=j,
+                key_later=i,
+                similarity=candidate.similarity,
+                reason=check.reason,
+                photometric_error=check.photometric_error,
+                overlap=check.overlap,
+                T_earlier_later=T_earlier_later.tolist() if finite else None,
+            )
+        )
+        if not check.accepted:
+            log.info(
+                "loop candidate frames %d -> %d (similarity %.3f) rejected: %s",
+                self._indices[j],
+                self._indices[i],
+                candidate.similarity,
+                check.reason,
+            )
+            return
+        self.graph.add_loop(j, i, T_earlier_later)
+        self.graph.optimize()
+        self.detector.accepted(candidate)
+        log.info(
+            "loop closed between frames %d and %d (similarity %.3f, photometric error %.3f)",
+            self._indices[j],
+            self._indices[i],
+            candidate.similarity,
+            check.photometric_error,
+        )
+
+    def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self._indices, np.int64), self.graph.poses()
+
+    def odometry_trajectory(self) -> tuple[np.ndarray, np.ndarray]:
+        poses = np.stack(self._odometry) if self._odometry else np.zeros((0, 4, 4))
+        return np.asarray(self._indices, np.int64), poses
+
+    def summary(self) -> dict:
+        rejected = Counter(record.reason for record in self.loops if not record.accepted)
+        accepted = sum(record.accepted for record in self.loops)
+        return {
+            "loops_accepted": accepted,
+            "loops_rejected": sum(rejected.values()),
+            "loops_rejected_by_reason": dict(sorted(rejected.items())),
+        }
+
+    def write_outputs(self, folder: Path) -> dict:
+        """loops.json, trajectory_odometry.txt, map.ply and map.png; returns summary() and
+        map_points."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        _, T_world_cam = self.trajectory()
+        _, T_world_cam_odometry = self.odometry_trajectory()
+        weights = iter(self.graph.loop_weights())
+        loops = [
+            {**asdict(r), "weight": float(next(weights)) if r.accepted else None}
+            for r in self.loops
+        ]
+        summary = self.summary()
+        report = {
+            **summary,
+            "similarity_threshold": self.detector.similarity_threshold,
+            "loops": loops,
+        }
+        atomic_write_bytes(folder / "loops.json", (json.dumps(report, indent=2) + "\n").encode())
+        atomic_write_bytes(
+            folder / "trajectory_odometry.txt", format_kitti_poses(T_world_cam_odometry).encode()
+        )
+        points, colours = self.dense_map.world_points(T_world_cam)
+        atomic_write_bytes(folder / "map.ply", ply_bytes(points, colours, self.ply_binary))
+        plot_map_top_down(folder / "map.png", points, colours, T_world_cam, folder.name)
+        return {**summary, "map_points": len(points)}
