@@ -1,7 +1,7 @@
 # Continual deployment: python train.py [group=option ...]
 defaults:
-  - dataset: toy
-  - stream: single
+  - dataset: synthetic
+  - stream: paper
   - model: monodepth2
   - loss: self_supervised
   - strategy: dual
@@ -26,6 +26,22 @@ adaptation:
     _partial_: true
     lr: 1.0e-4
     betas: [0.9, 0.999]
+
+pretraining:                # the stream's first stage, on stream.pretraining_scenes
+  run: auto                 # auto: only when model.weights is unset; always; never
+  steps: 200                # optimiser steps (batches) of self-supervised pre-training
+  batch_size: 4
+  min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
+  log_images_every_n_steps: 100
+  optimizer:
+    _target_: torch.optim.Adam
+    _partial_: true
+    lr: 1.0e-4
+    betas: [0.9, 0.999]
+  seed_buffer: true         # the pre-training triplets seed the replay buffer (paper: Cityscapes)
+  buffer_samples: null      # at most this many of them, evenly spread (null: all)
+  cache: true               # reuse weights pre-trained with the same settings (any strategy)
+  cache_dir: null           # null: $XDG_CACHE_HOME/continual_slam/pretrained
 
 hydra:
   run:

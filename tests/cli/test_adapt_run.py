@@ -15,6 +15,8 @@ from continual_slam.run_state import load_run_state
 
 TWO_SCENES = [
     "experiment=smoke",
+    "dataset=toy",
+    "stream=single",
     "logger=none",
     "adaptation.update_cycles=2",
     "dataset.num_frames=6",

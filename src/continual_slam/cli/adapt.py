@@ -22,6 +22,13 @@ from torch.utils.data import DataLoader
 
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.cli.build import build_loggers, build_networks, build_trainer
+from continual_slam.cli.pretraining_stage import (
+    build_pretraining_triplets,
+    evenly_spaced,
+    pretrain_weights,
+    pretraining_scene_configs,
+    wants_pretraining,
+)
 from continual_slam.cli.validation import validate_adaptation_config
 from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
@@ -33,9 +40,10 @@ from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 log = logging.getLogger(__name__)
 
 
-def build_strategy(cfg: DictConfig) -> ContinualStrategy:
-    """The strategy with its initial networks, optimiser factory and (if it replays) buffer."""
-    depth_net, pose_net = build_networks(cfg.model)
+def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> ContinualStrategy:
+    """The strategy with its initial networks (from `model_cfg`, default `cfg.model`), optimiser
+    factory and (if it replays) buffer."""
+    depth_net, pose_net = build_networks(cfg.model if model_cfg is None else model_cfg)
     strategy_factory = instantiate(cfg.strategy)
     buffer = instantiate(cfg.buffer) if strategy_factory.func.uses_replay else None
     return strategy_factory(
@@ -53,14 +61,18 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     L.seed_everything(cfg.seed, workers=True)
-    strategy = build_strategy(cfg)
-    loss = instantiate(cfg.loss)
-    slam = instantiate(cfg.slam)
-    state_dir = output_dir / "state"
-    progress = _restore(cfg, strategy, state_dir)
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
+    state_dir = output_dir / "state"
+    saved = load_run_state(state_dir)
+    if saved is None and not cfg.get("init_state"):
+        strategy, progress = _start_fresh(cfg, output_dir, state_dir, loggers)
+    else:
+        strategy = build_strategy(cfg)
+        progress = _restore(cfg, strategy, state_dir, saved)
+    loss = instantiate(cfg.loss)
+    slam = instantiate(cfg.slam)
 
     summary = _read_summary(output_dir)
     for index, scene_cfg in enumerate(cfg.stream.scenes):
@@ -119,8 +131,34 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     return output_dir / "summary.json"
 
 
-def _restore(cfg: DictConfig, strategy: ContinualStrategy, state_dir: Path) -> StreamProgress:
-    saved = load_run_state(state_dir)
+def _start_fresh(
+    cfg: DictConfig, output_dir: Path, state_dir: Path, loggers: list
+) -> tuple[ContinualStrategy, StreamProgress]:
+    """The strategy before the first scene: pre-trained when the run has no weights, its buffer
+    seeded with the pre-training scenes; that state is saved so a resumed run skips this."""
+    model_cfg, progress = cfg.model, StreamProgress()
+    if not pretraining_scene_configs(cfg):
+        return build_strategy(cfg), progress
+    triplets, environment = build_pretraining_triplets(cfg)
+    if wants_pretraining(cfg):
+        weights = pretrain_weights(cfg, triplets, output_dir, loggers)
+        model_cfg = OmegaConf.merge(
+            cfg.model, {"weights": {"path": str(weights), "format": "native"}}
+        )
+        progress.logger_step = int(cfg.pretraining.steps)
+        L.seed_everything(cfg.seed, workers=True)  # the same state whether or not cached
+    strategy = build_strategy(cfg, model_cfg)
+    if cfg.pretraining.seed_buffer:
+        samples = evenly_spaced(triplets, cfg.pretraining.get("buffer_samples"))
+        added = strategy.seed_from_pretraining(environment, samples)
+        log.info("replay buffer seeded with %d %s triplets", added, environment)
+    save_run_state(state_dir, strategy.state_dict(), progress)
+    return strategy, progress
+
+
+def _restore(
+    cfg: DictConfig, strategy: ContinualStrategy, state_dir: Path, saved
+) -> StreamProgress:
     if saved is not None:
         strategy_state, progress = saved
         strategy.load_state_dict(strategy_state)
@@ -152,21 +190,29 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
         **module.slam.summary(),
+        **module.slam.write_outputs(folder),
     }
     gt_all = getattr(scene, "ground_truth_T_world_cam", None)
     gt = None
     if gt_all is not None and len(frame_indices) >= 2:
         gt = np.asarray(gt_all)[frame_indices]
         times = getattr(scene, "times_s", None)
-        metrics.update(
-            scene_trajectory_metrics(
-                gt, pred_T_world_cam, None if times is None else np.asarray(times)[frame_indices]
-            )
-        )
+        times = None if times is None else np.asarray(times)[frame_indices]
+        metrics.update(scene_trajectory_metrics(gt, pred_T_world_cam, times))
+        _, odometry_T_world_cam = module.slam.odometry_trajectory()
+        metrics["ate_m_odometry"] = scene_trajectory_metrics(gt, odometry_T_world_cam, times)[
+            "ate_m"
+        ]
         gt = np.linalg.inv(gt[0]) @ gt
     else:
         metrics.update(
-            {"t_err_percent": None, "r_err_deg_per_100m": None, "ate_m": None, "rpe_trans_m": None}
+            {
+                "t_err_percent": None,
+                "r_err_deg_per_100m": None,
+                "ate_m": None,
+                "rpe_trans_m": None,
+                "ate_m_odometry": None,
+            }
         )
     atomic_write_bytes(folder / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
     plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)

@@ -41,6 +41,17 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         )
     if not cfg.stream.get("scenes"):
         raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
+    pretraining = cfg.get("pretraining")
+    if pretraining is not None:
+        if str(pretraining.run) not in ("auto", "always", "never"):
+            raise ValueError(
+                f"pretraining.run must be auto, always or never, got {pretraining.run!r}"
+            )
+        if int(pretraining.steps) < 1 or int(pretraining.batch_size) < 1:
+            raise ValueError(
+                "pretraining.steps and pretraining.batch_size must be at least 1, got "
+                f"{pretraining.steps} and {pretraining.batch_size} (pretraining.run=never skips it)"
+            )
     _check_registered(cfg, "strategy", "strategies", "strategy")
     _check_registered(cfg, "buffer", "buffers", "replay buffer")
     _check_registered(cfg, "slam", "slam", "SLAM backend")

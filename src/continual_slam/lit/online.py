@@ -85,6 +85,8 @@ class OnlineAdaptationModule(L.LightningModule):
         self.window_distances_m.clear()
         self.slam.reset()
         self.strategy.on_scene_start(self.scene)
+        odometry = self.strategy.odometry_learner()  # after on_scene_start: weights are reset
+        self.slam.set_networks(odometry.depth_net, odometry.pose_net)
 
     def on_train_end(self) -> None:
         self.strategy.on_scene_end(self.scene)

@@ -17,6 +17,10 @@ fixed order:
         after_frame(x_t)                           e.g. add x_t to the replay buffer
     on_scene_end(scene)                            once, after the last frame
 
+Before the first scene of a fresh run, `seed_from_pretraining(environment, triplets)` marks the
+pre-training environment as seen and fills the buffer with its triplets (paper: the Cityscapes
+data seeds the replay buffer).
+
 The odometry of frame t is the pose (t-1 -> t) of `odometry_learner()` on x_t: from its last
 update cycle when it adapts (weights after c - 1 updates on that frame, as the authors do), else
 from a forward pass without gradients. `state_dict` / `load_state_dict` carry everything that
@@ -198,15 +202,33 @@ class ContinualStrategy(ABC):
         device = online.target.device
         return collate_triplets([online] + [r.to(device) for r in replayed])
 
-    def add_to_buffer(self, online: Triplet) -> None:
-        """Store the online triplet (with a descriptor when the buffer's policy needs one)."""
-        assert self.buffer is not None and self.scene is not None
+    def add_to_buffer(self, online: Triplet, environment: str | None = None) -> None:
+        """Store a B = 1 triplet under `environment` (default: the current scene's), with a
+        descriptor when the buffer's policy needs one."""
+        assert self.buffer is not None
+        if environment is None:
+            assert self.scene is not None, "outside a scene the environment must be given"
+            environment = self.scene.environment
         features = None
         if self.buffer.needs_features:
             with torch.no_grad():
                 deepest = self.odometry_learner().depth_net.encode(online.target)[-1]
             features = deepest.mean(dim=(2, 3))[0]  # mean-pooled layer-4 features, as CoVIO
-        self.buffer.add(ReplaySample.from_triplet(online, self.scene.environment, features))
+        self.buffer.add(ReplaySample.from_triplet(online, environment, features))
+
+    def seed_from_pretraining(self, environment: str, triplets: Iterable[Triplet]) -> int:
+        """Mark the pre-training environment as seen and, when the strategy replays, add its
+        triplets (B = 1 each) to the buffer, so the first deployment already rehearses it.
+        Returns the number of triplets added."""
+        if environment not in self.seen_environments:
+            self.seen_environments.append(environment)
+        if self.buffer is None:
+            return 0
+        added = 0
+        for triplet in triplets:
+            self.add_to_buffer(triplet, environment)
+            added += 1
+        return added
 
     # --- state --------------------------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -1,0 +1,170 @@
+"""The stream's first stage: a short pre-training and the replay seed (paper: Cityscapes).
+
+`python train.py` starts from nothing: without `model.weights` the networks are pre-trained on
+the stream's pre-training scenes (`stream.pretraining_scenes`) for `pretraining.steps` steps
+before the first deployment, and whatever the weights, those scenes' triplets seed the replay
+buffer under their environment label. Pre-trained weights are cached by a digest of everything
+that determines them, so runs that differ only in strategy or buffer share one pre-training.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import time
+from pathlib import Path
+
+import lightning as L
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
+
+from continual_slam.cli.build import build_networks, build_trainer
+from continual_slam.data.triplets import SceneTriplets
+from continual_slam.data.types import collate_triplets
+from continual_slam.lit.pretrain import PretrainModule
+from continual_slam.networks.checkpoints import load_weights, save_weights
+
+log = logging.getLogger(__name__)
+
+#: bump when the pre-training procedure changes what it produces for the same config
+PRETRAINING_VERSION = 1
+
+
+def default_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "continual_slam" / "pretrained"
+
+
+def pretraining_scene_configs(cfg: DictConfig) -> list:
+    return list(cfg.stream.get("pretraining_scenes") or [])
+
+
+def wants_pretraining(cfg: DictConfig) -> bool:
+    """Whether this fresh run pre-trains: `always`, or `auto` without given weights."""
+    choice = str(cfg.pretraining.run)
+    if choice == "never" or not pretraining_scene_configs(cfg):
+        return False
+    weights = cfg.model.get("weights")
+    has_weights = weights is not None and bool(weights.get("path"))
+    return choice == "always" or not has_weights
+
+
+def build_pretraining_triplets(cfg: DictConfig) -> tuple[SceneTriplets, str]:
+    """Keyframe triplets of the pre-training scenes and their (single) environment label."""
+    scenes = [instantiate(scene_cfg) for scene_cfg in pretraining_scene_configs(cfg)]
+    environments = sorted({str(scene.environment) for scene in scenes})
+    if len(environments) != 1:
+        raise ValueError(
+            f"stream.pretraining_scenes must come from one environment, got {environments}"
+        )
+    triplets = SceneTriplets(scenes, min_distance_m=float(cfg.pretraining.min_distance_m))
+    return triplets, environments[0]
+
+
+def pretraining_digest(cfg: DictConfig) -> str:
+    """Digest of what determines the pre-trained weights (not the strategy, buffer or paths)."""
+
+    def without_cache_dirs(node):
+        if isinstance(node, dict):
+            return {k: without_cache_dirs(v) for k, v in node.items() if k != "cache_dir"}
+        if isinstance(node, list):
+            return [without_cache_dirs(v) for v in node]
+        return node
+
+    determining = {
+        "version": PRETRAINING_VERSION,
+        "seed": cfg.seed,
+        "model": OmegaConf.to_container(cfg.model, resolve=True),
+        "loss": OmegaConf.to_container(cfg.loss, resolve=True),
+        "scenes": without_cache_dirs(
+            OmegaConf.to_container(cfg.stream.pretraining_scenes, resolve=True)
+        ),
+        "pretraining": {
+            k: v
+            for k, v in OmegaConf.to_container(cfg.pretraining, resolve=True).items()
+            if k in ("steps", "batch_size", "min_distance_m", "optimizer")
+        },
+    }
+    text = json.dumps(determining, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def pretrain_weights(
+    cfg: DictConfig, triplets: SceneTriplets, output_dir: Path, loggers: list
+) -> Path:
+    """Pre-train fresh networks (from `cfg.model`) for `pretraining.steps` steps; returns the
+    weights file `output_dir/pretrain/weights.pt`, taken from the cache when it holds them."""
+    target = output_dir / "pretrain" / "weights.pt"
+    cache_dir = cfg.pretraining.get("cache_dir")
+    use_cache = bool(cfg.pretraining.get("cache", True))
+    cached = (
+        Path(str(cache_dir)).expanduser() if cache_dir else default_cache_dir()
+    ) / f"{pretraining_digest(cfg)[:16]}.pt"
+    if use_cache and cached.is_file():
+        try:
+            load_weights(cached, *build_networks(cfg.model))
+        except (ValueError, RuntimeError, OSError) as error:
+            log.warning("ignoring the unreadable cached weights %s: %s", cached, error)
+        else:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(cached, target)
+            log.info("pre-trained weights from the cache %s", cached)
+            return target
+
+    steps = int(cfg.pretraining.steps)
+    environment = getattr(triplets.scenes[0], "environment", "?")
+    log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)
+    L.seed_everything(cfg.seed, workers=True)
+    depth_net, pose_net = build_networks(cfg.model)
+    module = PretrainModule(
+        depth_net,
+        pose_net,
+        loss=instantiate(cfg.loss),
+        optimizer=instantiate(cfg.pretraining.optimizer),
+        log_images_every_n_steps=int(cfg.pretraining.log_images_every_n_steps),
+    )
+    loader = DataLoader(
+        triplets,
+        batch_size=int(cfg.pretraining.batch_size),
+        shuffle=True,
+        collate_fn=collate_triplets,
+        generator=torch.Generator().manual_seed(cfg.seed),
+    )
+    trainer = build_trainer(
+        cfg.trainer,
+        output_dir / "pretrain",
+        logger=loggers or False,
+        max_steps=steps,
+        max_epochs=-1,
+        enable_checkpointing=False,
+    )
+    started = time.perf_counter()
+    trainer.fit(module, train_dataloaders=loader)
+    log.info("pre-trained %d steps in %.0f s", trainer.global_step, time.perf_counter() - started)
+    metadata = {
+        "stage": "pretrain",
+        "environment": environment,
+        "triplets": len(triplets),
+        "global_step": trainer.global_step,
+        "digest": pretraining_digest(cfg),
+    }
+    save_weights(target, depth_net, pose_net, metadata=metadata)
+    if use_cache:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        save_weights(cached, depth_net, pose_net, metadata=metadata)
+    return target
+
+
+def evenly_spaced(triplets: SceneTriplets, count: int | None) -> list:
+    """At most `count` triplets spread evenly over the dataset (all when count is None)."""
+    if count is None or count >= len(triplets):
+        return [triplets[i] for i in range(len(triplets))]
+    if count < 1:
+        raise ValueError(f"pretraining.buffer_samples must be at least 1 or null, got {count}")
+    step = len(triplets) / count
+    return [triplets[int(i * step)] for i in range(count)]

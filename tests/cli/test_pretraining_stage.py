@@ -1,0 +1,134 @@
+"""The stream's pre-training stage: short pre-training without weights, the replay seed, the
+weights cache, and a resumed run that does not pre-train again."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import pytest
+import torch
+from hydra.errors import InstantiationException
+from omegaconf import open_dict
+from tests.testing.configs import compose_config
+
+from continual_slam.cli import adapt
+from continual_slam.cli.adapt import run_adaptation
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.networks.checkpoints import load_weights, save_weights
+from continual_slam.run_state import load_run_state
+
+TINY = [
+    "experiment=smoke",
+    "logger=none",
+    "dataset=toy",
+    "stream=single",
+    "dataset.num_frames=5",
+    "dataset.height=32",
+    "dataset.width=64",
+    "adaptation.update_cycles=1",
+    "pretraining.steps=2",
+    "pretraining.batch_size=2",
+]
+
+
+def _config(tmp_path: Path, overrides: list[str] = (), scene_frames: int = 5):
+    cfg = compose_config(
+        "train", [*TINY, f"pretraining.cache_dir={tmp_path / 'cache'}", *overrides]
+    )
+    with open_dict(cfg):
+        cfg.trainer.enable_progress_bar = False
+        toy = {**cfg.dataset, "num_frames": 6, "environment": "pre"}
+        cfg.stream.pretraining_scenes = [{**toy, "seed": 10}, {**toy, "seed": 11}]
+        cfg.stream.scenes = [{**cfg.dataset, "num_frames": scene_frames, "environment": "new"}]
+        cfg.pretraining.min_distance_m = 0.0  # every toy frame is a keyframe: 2 x 4 triplets
+    return cfg
+
+
+def _buffer_environments(run_dir: Path) -> list[str]:
+    state, _ = load_run_state(run_dir / "state")
+    return [environment for _, environment, _, _ in state["buffer"]["entries"]]
+
+
+def test_a_run_without_weights_pretrains_and_seeds_the_buffer(tmp_path: Path):
+    run_dir = tmp_path / "run"
+    run_adaptation(_config(tmp_path, ["strategy=dual"]), run_dir)
+    metadata = load_weights(run_dir / "pretrain" / "weights.pt", DepthNet(), PoseNet())
+    assert metadata["stage"] == "pretrain" and metadata["global_step"] == 2
+    assert metadata["environment"] == "pre" and metadata["triplets"] == 8
+    assert len(list((tmp_path / "cache").glob("*.pt"))) == 1
+    environments = _buffer_environments(run_dir)
+    assert environments.count("pre") == 8 and environments.count("new") == 3
+    state, progress = load_run_state(run_dir / "state")
+    assert state["seen_environments"] == ["pre", "new"]
+    assert progress.logger_step == 2 + 5  # pre-training steps, then one step per frame
+
+
+def test_the_cache_gives_the_same_weights_without_training_again(tmp_path: Path, caplog):
+    run_adaptation(_config(tmp_path, ["strategy=fixed"]), tmp_path / "first")
+    with caplog.at_level(logging.INFO, logger="continual_slam.cli.pretraining_stage"):
+        run_adaptation(_config(tmp_path, ["strategy=expert"]), tmp_path / "second")
+    assert "from the cache" in caplog.text
+    first = torch.load(tmp_path / "first/pretrain/weights.pt", weights_only=True)
+    second = torch.load(tmp_path / "second/pretrain/weights.pt", weights_only=True)
+    for key, value in first["depth_net"].items():
+        assert torch.equal(value, second["depth_net"][key]), key
+    # a damaged cache entry is retrained over, not trusted
+    (cached,) = (tmp_path / "cache").glob("*.pt")
+    cached.write_bytes(cached.read_bytes()[:1000])
+    run_adaptation(_config(tmp_path, ["strategy=fixed"]), tmp_path / "third")
+    third = torch.load(tmp_path / "third/pretrain/weights.pt", weights_only=True)
+    assert all(torch.equal(v, third["depth_net"][k]) for k, v in first["depth_net"].items())
+    load_weights(cached, DepthNet(), PoseNet())
+    # a different pre-training setting is a different cache entry
+    run_adaptation(_config(tmp_path, ["strategy=fixed", "pretraining.steps=3"]), tmp_path / "x")
+    assert len(list((tmp_path / "cache").glob("*.pt"))) == 2
+
+
+def test_given_weights_skip_pretraining_but_still_seed_the_buffer(tmp_path: Path):
+    weights = tmp_path / "given.pt"
+    save_weights(weights, DepthNet(), PoseNet())
+    run_dir = tmp_path / "run"
+    cfg = _config(tmp_path, ["strategy=general", f"model.weights.path={weights}"])
+    run_adaptation(cfg, run_dir)
+    assert not (run_dir / "pretrain").exists()
+    assert _buffer_environments(run_dir).count("pre") == 8
+
+
+def test_the_seed_can_be_limited_or_switched_off(tmp_path: Path):
+    limited = _config(tmp_path, ["strategy=dual", "pretraining.buffer_samples=3"])
+    run_adaptation(limited, tmp_path / "limited")
+    assert _buffer_environments(tmp_path / "limited").count("pre") == 3
+    off = _config(tmp_path, ["strategy=dual", "pretraining.seed_buffer=false"])
+    run_adaptation(off, tmp_path / "off")
+    assert "pre" not in _buffer_environments(tmp_path / "off")
+
+
+def test_a_run_killed_after_pretraining_resumes_without_pretraining_again(
+    tmp_path: Path, monkeypatch
+):
+    run_dir = tmp_path / "run"
+    with pytest.raises(InstantiationException, match="at least 3 frames"):  # scene 1 fails
+        run_adaptation(_config(tmp_path, ["strategy=dual"], scene_frames=2), run_dir)
+    state, progress = load_run_state(run_dir / "state")
+    assert progress.completed_scenes == [] and state["seen_environments"] == ["pre"]
+
+    def no_pretraining(*args, **kwargs):
+        raise AssertionError("a resumed run must not pre-train again")
+
+    monkeypatch.setattr(adapt, "pretrain_weights", no_pretraining)
+    run_adaptation(_config(tmp_path, ["strategy=dual", "pretraining.cache=false"]), run_dir)
+    assert _buffer_environments(run_dir).count("pre") == 8
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("pretraining.run=sometimes", "pretraining.run must be auto, always or never"),
+        ("pretraining.steps=0", "pretraining.steps and pretraining.batch_size"),
+    ],
+)
+def test_bad_pretraining_settings_are_refused_before_any_work(tmp_path, override, message):
+    with pytest.raises(ValueError, match=message):
+        run_adaptation(_config(tmp_path, [override]), tmp_path / "run")
+    assert not (tmp_path / "run" / "state").exists()
