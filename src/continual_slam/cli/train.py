@@ -18,6 +18,10 @@ def run(cfg: DictConfig) -> Path:
         from continual_slam.cli.pretrain import run_pretraining
 
         return run_pretraining(cfg, output_dir)
+    if task == "adapt" and cfg.get("protocol") is not None:  # experiment=protocol*
+        from continual_slam.cli.protocol import run_protocol_job
+
+        return run_protocol_job(cfg, output_dir)
     if task == "adapt":
         from continual_slam.cli.adapt import run_adaptation
 

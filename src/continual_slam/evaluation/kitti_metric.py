@@ -15,6 +15,7 @@ the segment, both ends counted).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,20 +151,25 @@ def kitti_errors(
     pred_T_world_cam: np.ndarray,
     times_s: np.ndarray | None = None,
     align: str = "none",
+    segment_lengths_m: Sequence[float] = SEGMENT_LENGTHS_M,
 ) -> KittiErrors:
     """t_err (%) and r_err (deg/100 m) averaged over all segments, with the devkit breakdowns.
 
     Both trajectories (N, 4, 4); align: none, scale, se3 or sim3 (see evaluation.alignment),
-    applied to the prediction before the segments are measured.
+    applied to the prediction before the segments are measured. segment_lengths_m: the devkit's
+    100..800 m unless given (shorter ones for scenes shorter than 100 m; no longer devkit-exact).
     """
+    lengths_m = tuple(float(length) for length in segment_lengths_m)
+    if not lengths_m or min(lengths_m) <= 0.0:
+        raise ValueError(f"segment lengths must be positive and at least one, got {lengths_m}")
     pred_T_world_cam = align_trajectory(gt_T_world_cam, pred_T_world_cam, align)
-    segments = segment_errors(gt_T_world_cam, pred_T_world_cam, times_s=times_s)
+    segments = segment_errors(gt_T_world_cam, pred_T_world_cam, lengths_m, times_s=times_s)
     if not len(segments.t_err):
         return KittiErrors(None, None, 0)
     overall = _bin(segments, np.ones(len(segments.t_err), bool))
     per_length = {}
-    for length in SEGMENT_LENGTHS_M:
-        members = np.abs(segments.length_m - length) < 1.0
+    for length in lengths_m:
+        members = segments.length_m == length
         if members.sum() >= MIN_SEGMENTS_PER_BIN:
             per_length[length] = _bin(segments, members)
     per_speed = {}

@@ -1,0 +1,195 @@
+"""The protocol runner on two tiny toy scenes: runs, shared prefixes, numbers, outputs, logging."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pytest
+from hydra.utils import instantiate
+from lightning.pytorch.loggers import WandbLogger
+from omegaconf import open_dict
+from tests.testing.configs import compose_config
+
+from continual_slam.evaluation.continual_metrics import continual_scores
+from continual_slam.evaluation.kitti_metric import kitti_errors
+from continual_slam.evaluation.protocol import runner
+from continual_slam.evaluation.protocol.runner import run_protocol
+from continual_slam.evaluation.trajectory_io import read_kitti_poses
+from continual_slam.run_state import load_run_state
+
+TINY = [
+    "logger=none",
+    "dataset=toy",
+    "stream=single",
+    "dataset.num_frames=5",
+    "dataset.height=32",
+    "dataset.width=64",
+    "adaptation.update_cycles=1",
+    "pretraining.steps=2",
+    "pretraining.batch_size=2",
+    "trainer.enable_progress_bar=false",
+]
+STRATEGIES = ["dual", "fixed"]
+LENGTHS_M = [1.0, 2.0]
+
+
+def _config(tmp_path: Path):
+    cfg = compose_config("train", [*TINY, f"pretraining.cache_dir={tmp_path / 'cache'}"])
+    with open_dict(cfg):
+        toy = dict(cfg.dataset)
+        cfg.stream.pretraining_scenes = [{**toy, "num_frames": 6, "environment": "pre"}]
+        cfg.pretraining.min_distance_m = 0.0
+        cfg.protocol = {
+            "pretraining": "c",
+            "scenes": {"a": {**toy, "environment": "A", "seed": 1}, "b": {**toy, "seed": 2}},
+            "adaptation_scenes": ["a", "b"],
+            "retention_sequence": ["a", "b", "a"],
+            "strategies": STRATEGIES,
+            "segment_lengths_m": LENGTHS_M,
+            "retention_figure": {"stream": ["a", "b", "a"], "frames": 3},
+            "ablation": {"strategy": "dual", "update_cycles": [1, 2], "streams": [["a"]]},
+        }
+        cfg.protocol.scenes.b.environment = "B"
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def protocol_run(tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("protocol")
+    cfg = _config(tmp_path)
+    strategy_cfgs = {
+        s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
+    }
+    wandb = mock.create_autospec(WandbLogger, instance=True)
+    with mock.patch.object(runner, "build_loggers", return_value=[wandb]):
+        path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
+    return cfg, path, json.loads(path.read_text()), wandb
+
+
+def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(protocol_run):
+    _, path, result, _ = protocol_run
+    runs = {(r["strategy"], r["update_cycles"], "-".join(r["scenes"])): r for r in result["runs"]}
+    folder = path.parent / "runs"
+    for strategy in STRATEGIES:
+        plan = [
+            (r["start"], r["scenes"], r["init_state"])
+            for r in result["runs"]
+            if r["strategy"] == strategy and r["update_cycles"] == 1
+        ]
+        assert plan == [
+            (["c"], ["a"], None),
+            (["c"], ["b", "a"], None),
+            (["c", "a"], ["b", "a"], str(folder / f"{strategy}_c1" / "a" / "state")),
+            (["c", "a"], ["a"], str(folder / f"{strategy}_c1" / "a" / "state")),
+        ]
+    # the ablation's c = 1 run is the protocol's own c -> a; only c = 2 runs again
+    assert [(r["strategy"], r["update_cycles"]) for r in result["runs"][8:]] == [("dual", 2)]
+    assert len(result["runs"]) == 9 and ("dual", 2, "a") in runs
+    # continued runs carry the parent's state: environments in deployment order
+    seen = {
+        name: load_run_state(folder / "dual_c1" / name / "state")[0]["seen_environments"]
+        for name in ("a-b-a", "b-a", "a-a")
+    }
+    assert seen == {"a-b-a": ["pre", "A", "B"], "b-a": ["pre", "B", "A"], "a-a": ["pre", "A"]}
+    assert (path.parent / "pretrain" / "weights.pt").is_file()
+    assert result["pretrained_weights"] == str(path.parent / "pretrain" / "weights.pt")
+
+
+def test_every_stream_is_measured_on_its_last_scene_with_the_protocol_lengths(protocol_run):
+    cfg, path, result, _ = protocol_run
+    errors = result["errors"]["dual"]
+    assert set(errors) == {
+        "c -> a",
+        "c -> b",
+        "c -> a -> b",
+        "c -> b -> a",
+        "c -> a -> b -> a",
+        "c -> a -> a",
+    }
+    run_dir = path.parent / "runs" / "dual_c1"
+    assert errors["c -> a -> b -> a"]["scene_dir"] == str(run_dir / "a-b-a/scenes/01_A_toy_01")
+    assert errors["c -> b -> a"]["scene_dir"] == str(run_dir / "b-a/scenes/01_A_toy_01")
+    scene = instantiate(cfg.protocol.scenes.a)
+    for stream in ("c -> a -> b -> a", "c -> a -> a"):
+        scene_dir = Path(errors[stream]["scene_dir"])
+        used = np.loadtxt(scene_dir / "frame_indices.txt", dtype=int)
+        gt = scene.ground_truth_T_world_cam[used]
+        expected = kitti_errors(
+            gt, read_kitti_poses(scene_dir / "trajectory.txt"), segment_lengths_m=LENGTHS_M
+        )
+        assert expected.t_err_percent is not None
+        assert errors[stream]["t_err_percent"] == pytest.approx(expected.t_err_percent)
+        assert errors[stream]["r_err_deg_per_100m"] == pytest.approx(expected.r_err_deg_per_100m)
+    # a strategy that never adapts gives the same odometry on `a` whatever came before
+    fixed = result["errors"]["fixed"]
+    assert fixed["c -> b -> a"]["t_err_percent"] == pytest.approx(fixed["c -> a"]["t_err_percent"])
+    assert result["non_adapting_strategies"] == ["fixed"]
+
+
+def test_aq_and_rq_are_the_continual_scores_of_the_stored_errors(protocol_run):
+    _, _, result, _ = protocol_run
+    aq_streams = [tuple(s) for s in result["aq_streams"]]
+    rq_pairs = [(tuple(s), tuple(r)) for s, r in result["rq_pairs"]]
+    assert rq_pairs == [(("c", "a", "b", "a"), ("c", "a", "a"))]
+    for strategy in STRATEGIES:
+        stored = {tuple(k.split(" -> ")): v for k, v in result["errors"][strategy].items()}
+        errors = {k: (v["t_err_percent"], v["r_err_deg_per_100m"]) for k, v in stored.items()}
+        expected = continual_scores(errors, aq_streams, rq_pairs)
+        assert result["scores"][strategy] == pytest.approx(expected)
+
+
+def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
+    _, path, result, wandb = protocol_run
+    folder = path.parent
+    for name in ("errors", "aq", "rq", "update_cycles"):
+        markdown = (folder / "tables" / f"{name}.md").read_text()
+        assert "KITTI segment lengths used: 1, 2 m" in markdown
+        assert (folder / "tables" / f"{name}.csv").is_file()
+    aq = (folder / "tables" / "aq.md").read_text()
+    assert aq.count("**") >= 2  # a best value is marked
+    rows = result["ablation"]["rows"]
+    assert [row["update_cycles"] for row in rows] == [1, 2] and rows[0]["relative_fps"] == 1.0
+    assert "| 1 | 1.00 |" in (folder / "tables" / "update_cycles.md").read_text()
+    for name in ("retention_trajectory", "retention_error"):
+        assert (folder / "figures" / f"{name}.png").stat().st_size > 1000
+    figure = result["figures"]["relative_step_error_percent"]["dual"]
+    assert figure["frames"] and max(figure["frames"]) <= 3
+    logged = {c.kwargs["key"]: c.kwargs for c in wandb.log_table.call_args_list}
+    assert set(logged) == {
+        "protocol/errors",
+        "protocol/aq",
+        "protocol/rq",
+        "protocol/update_cycles",
+    }
+    assert logged["protocol/aq"]["columns"] == ["Strategy", "AQ_trans", "AQ_rot"]
+    assert logged["protocol/aq"]["data"][0][0] == "dual"
+    images = [c.kwargs["images"][0] for c in wandb.log_image.call_args_list]
+    assert images == [
+        str(folder / "figures" / f"{n}.png") for n in ("retention_trajectory", "retention_error")
+    ]
+    (metrics,), _ = wandb.log_metrics.call_args
+    assert metrics["protocol/dual/aq_trans"] == result["scores"]["dual"]["aq_trans"]
+    wandb.experiment.finish.assert_called_once()
+
+
+def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol_run, tmp_path):
+    cfg, path, result, _ = protocol_run
+    written = {p: p.stat().st_mtime_ns for p in path.parent.glob("runs/*/*/scenes/*/metrics.json")}
+    assert len(written) == 2 * 6 + 1
+    strategy_cfgs = {
+        s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
+    }
+    again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
+    assert {p: p.stat().st_mtime_ns for p in written} == written
+    assert again["errors"] == result["errors"] and again["scores"] == result["scores"]
+
+
+def test_unknown_names_are_refused_before_any_run(tmp_path):
+    cfg = _config(tmp_path)
+    cfg.protocol.retention_sequence = ["a", "x"]
+    with pytest.raises(ValueError, match=r"retention_sequence names \['x'\]"):
+        run_protocol(cfg, tmp_path / "run", {"dual": None, "fixed": None})
+    assert not (tmp_path / "run").exists()
