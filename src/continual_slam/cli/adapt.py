@@ -99,6 +99,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             min_distance_m=cfg.adaptation.min_distance_m,
             seed=cfg.seed + index,
             stream_step_offset=progress.logger_step,
+            fast_path=bool(cfg.adaptation.get("fast_path", True)),
         )
         trainer = build_trainer(
             cfg.trainer,

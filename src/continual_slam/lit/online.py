@@ -11,6 +11,7 @@ import torch
 from torch.utils.data import IterableDataset
 
 from continual_slam.data.types import Frame, Triplet
+from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
 from continual_slam.lit.triplet_forward import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
@@ -40,6 +41,11 @@ class OnlineAdaptationModule(L.LightningModule):
     updated `update_cycles` times (see `continual_slam.strategies.base` for the hook order) and
     the odometry learner's pose (t-1 -> t) goes to the SLAM backend. The second used frame of a
     scene gets its pose from a forward pass without updates, the first defines the world frame.
+
+    fast_path (default True) computes what frozen encoders and the images give once and reuses
+    it across the update cycles, triplets and learners, bit-identically to the naive step
+    (`continual_slam.lit.fast_path`); False recomputes everything in every cycle (the naive
+    step); FastPathOptions picks single reuses.
     """
 
     def __init__(
@@ -52,6 +58,7 @@ class OnlineAdaptationModule(L.LightningModule):
         min_distance_m: float = 0.2,
         seed: int = 0,
         stream_step_offset: int = 0,
+        fast_path: bool | FastPathOptions = True,
     ) -> None:
         super().__init__()
         if update_cycles < 1:
@@ -66,6 +73,10 @@ class OnlineAdaptationModule(L.LightningModule):
         self.gate = MinDistanceGate(min_distance_m)
         self.noise_generator = torch.Generator().manual_seed(seed)
         self.stream_step_offset = stream_step_offset
+        if not isinstance(fast_path, FastPathOptions):
+            fast_path = FastPathOptions() if fast_path else FastPathOptions.naive()
+        self.fast_path = fast_path
+        self.feature_cache = FrozenFeatureCache(loss, fast_path) if fast_path.caches else None
         self.window: deque[Frame] = deque(maxlen=3)
         self.window_distances_m: deque[float] = deque(maxlen=2)
         self.frames_total = 0
@@ -87,6 +98,12 @@ class OnlineAdaptationModule(L.LightningModule):
         self.strategy.on_scene_start(self.scene)
         odometry = self.strategy.odometry_learner()  # after on_scene_start: weights are reset
         self.slam.set_networks(odometry.depth_net, odometry.pose_net)
+        channels_last = self.fast_path.channels_last
+        self.learners.to(
+            memory_format=torch.channels_last if channels_last else torch.contiguous_format
+        )
+        if self.feature_cache is not None:  # frame indices restart; weights were replaced
+            self.feature_cache.clear()
 
     def on_train_end(self) -> None:
         self.strategy.on_scene_end(self.scene)
@@ -108,7 +125,8 @@ class OnlineAdaptationModule(L.LightningModule):
             T_prev_cur = self._predict_pose(self.window[0].image[None], self.window[1].image[None])
         else:
             triplet = Triplet.from_frames(*self.window, distances_m=tuple(self.window_distances_m))
-            T_prev_cur = self._adapt(triplet.to(self.device))
+            frames = tuple(f.index for f in self.window)
+            T_prev_cur = self._adapt(triplet.to(self.device), frames)
         self.slam.add_frame(frame, T_prev_cur)
         self.seconds_adapting += time.perf_counter() - started
         return None
@@ -120,17 +138,29 @@ class OnlineAdaptationModule(L.LightningModule):
         output = pose_net(earlier.to(self.device), later.to(self.device))
         return torch.linalg.inv(output.T_later_earlier[0]).double().cpu().numpy()
 
-    def _adapt(self, online: Triplet) -> np.ndarray:
+    def _adapt(self, online: Triplet, frames: FrameIndices) -> np.ndarray:
+        """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t)."""
         odometry = self.strategy.odometry_learner()
         optimizers = self._optimizers_by_learner()
         T_prev_cur: np.ndarray | None = None
         metrics: dict[str, float] = {}
-        for learner in self.strategy.updating_learners():
+        learners = self.strategy.updating_learners()
+        if self.feature_cache is not None:
+            self.feature_cache.start_frame(frames, learners)
+        for learner in learners:
             batch = self.strategy.prepare_batch(learner, online)
             optimizer = optimizers[id(learner)]
+            features = None
+            if self.feature_cache is not None:
+                features = self.feature_cache.features(learner, batch, online, frames)
             for _ in range(self.update_cycles):
                 prediction = forward_triplet(
-                    learner.depth_net, learner.pose_net, self.loss, batch, self.noise_generator
+                    learner.depth_net,
+                    learner.pose_net,
+                    self.loss,
+                    batch,
+                    self.noise_generator,
+                    features,
                 )
                 loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
                 optimizer.zero_grad(set_to_none=True)

@@ -14,6 +14,23 @@ from continual_slam.networks import DepthNet, DepthOutput, PoseNet, PoseOutput
 
 
 @dataclass
+class TripletFeatures:
+    """Weight-independent inputs of `forward_triplet`, computed once and reused across cycles.
+
+    None means "compute it in the forward pass" (e.g. an encoder that adapts).
+    depth: the depth encoder's five maps of the target, each (B, C_s, H_s, W_s), finest first;
+    pose_earlier_target, pose_target_later: the pose encoder's coarsest map (B, 512, h, w) of
+    the pairs (t-2, t-1) and (t-1, t), the only one its decoder reads;
+    identity_errors: (B, 2, H, W) `identity_reprojection_errors` of the sources (earlier, later).
+    """
+
+    depth: list[Tensor] | None = None
+    pose_earlier_target: Tensor | None = None
+    pose_target_later: Tensor | None = None
+    identity_errors: Tensor | None = None
+
+
+@dataclass
 class TripletPrediction:
     """Network outputs for a triplet (t-2, t-1, t) and the loss they give.
 
@@ -38,15 +55,30 @@ def forward_triplet(
     loss: SelfSupervisedLoss,
     triplet: Triplet,
     generator: torch.Generator | None = None,
+    features: TripletFeatures | None = None,
 ) -> TripletPrediction:
     """Predict depth D(t-1) and the poses O(t-2 -> t-1), O(t-1 -> t), and compute the loss.
 
     The sources are warped into the target t-1, so the loss needs T_source_target:
     T_{t-2 <- t-1} is the inverse of PoseNet(t-2, t-1) and T_{t <- t-1} is PoseNet(t-1, t).
+    `features` supplies precomputed parts (see `continual_slam.lit.fast_path`); the result is
+    the same as without them.
     """
-    depth = depth_net(triplet.target)
-    pose_earlier_target = pose_net(triplet.earlier, triplet.target)
-    pose_target_later = pose_net(triplet.target, triplet.later)
+    features = TripletFeatures() if features is None else features
+    if features.depth is None:
+        depth = depth_net(triplet.target)
+    else:
+        depth = depth_net.decode(
+            features.depth, (triplet.target.shape[-2], triplet.target.shape[-1])
+        )
+    if features.pose_earlier_target is None:
+        pose_earlier_target = pose_net(triplet.earlier, triplet.target)
+    else:
+        pose_earlier_target = pose_net.decode([features.pose_earlier_target])
+    if features.pose_target_later is None:
+        pose_target_later = pose_net(triplet.target, triplet.later)
+    else:
+        pose_target_later = pose_net.decode([features.pose_target_later])
     terms = loss(
         target=triplet.target,
         sources=[triplet.earlier, triplet.later],
@@ -61,6 +93,7 @@ def forward_triplet(
             [pose_earlier_target.translation, pose_target_later.translation], dim=1
         ),
         valid_mask=triplet.valid_mask,
+        identity_errors=features.identity_errors,
         generator=generator,
     )
     return TripletPrediction(depth, pose_earlier_target, pose_target_later, terms)

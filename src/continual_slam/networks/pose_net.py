@@ -40,7 +40,7 @@ class PoseNet(nn.Module):
         return self.encoder(torch.cat([image_earlier, image_later], dim=1))
 
     def decode(self, features: list[Tensor]) -> PoseOutput:
-        """Encoder feature maps of the pair -> PoseOutput."""
+        """Encoder feature maps of the pair -> PoseOutput; only the coarsest (last) is read."""
         axis_angle, translation = self.decoder(features[-1])
         return PoseOutput(
             axis_angle=axis_angle,

@@ -1,0 +1,284 @@
+"""The fast online step (`continual_slam.lit.fast_path`) gives the naive step's results."""
+
+from __future__ import annotations
+
+import functools
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from tests.testing.configs import CONF_DIR
+from torch.utils.data import DataLoader
+
+from continual_slam.benchmarking import (
+    MemoryLogger,
+    benchmark,
+    compose_benchmark_config,
+    parse_fast_path,
+)
+from continual_slam.buffers import ReplaySample, UnboundedBuffer
+from continual_slam.data.toy import ToyScene
+from continual_slam.data.triplets import SceneTriplets
+from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
+from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
+from continual_slam.registry import STRATEGIES
+from continual_slam.slam import OdometryBackend
+from continual_slam.strategies import DualNetworkStrategy
+from continual_slam.strategies.base import SceneInfo
+
+HEIGHT, WIDTH, CYCLES, FRAMES = 32, 96, 3, 6
+REPLAY_ENVIRONMENTS = 2
+TOLERANCE = 1e-5
+LR = 1e-4
+
+
+def _scene(seed: int, environment: str = "toy", num_frames: int = FRAMES) -> ToyScene:
+    return ToyScene(num_frames, HEIGHT, WIDTH, seed=seed, environment=environment)
+
+
+def _strategy(name_or_cls, freeze_encoders: bool = True):
+    torch.manual_seed(0)
+    cls = STRATEGIES.get(name_or_cls) if isinstance(name_or_cls, str) else name_or_cls
+    buffer = UnboundedBuffer(seed=0) if cls.uses_replay else None
+    extra = {"offline_steps": 2} if name_or_cls == "offline" else {}  # its after-scene phase
+    strategy = cls(
+        depth_net=DepthNet(),
+        pose_net=PoseNet(),
+        optimizer=functools.partial(torch.optim.Adam, lr=LR),
+        buffer=buffer,
+        freeze_encoders=freeze_encoders,
+        **extra,
+    )
+    for e in range(REPLAY_ENVIRONMENTS if buffer is not None else 0):
+        for triplet in SceneTriplets([_scene(100 + e, f"replay_{e}", num_frames=4)]):
+            buffer.add(ReplaySample.from_triplet(triplet, f"replay_{e}"))
+    return strategy
+
+
+class _EncoderCalls:
+    """Counts the images each ResNetEncoder of the strategy encodes, by learner and network."""
+
+    def __init__(self, strategy) -> None:
+        self.images: dict[str, int] = {}
+        for learner_name, learner in strategy.learners.items():
+            for net in ("depth_net", "pose_net"):
+                key = f"{learner_name}.{net}"
+                self.images[key] = 0
+                encoder = getattr(learner, net).encoder
+                encoder.register_forward_hook(functools.partial(self._count, key))
+
+    def _count(self, key, module, inputs, output) -> None:
+        self.images[key] += inputs[0].shape[0]
+
+
+def _deploy(strategy, fast_path, scenes=(1, 2), callbacks=()):
+    """Run the strategy over the scenes; per adapted frame the odometry steps (N, 4, 4) and the
+    logged losses (N, L), both over all scenes."""
+    steps, losses = [], []
+    for index, seed in enumerate(scenes):
+        scene = _scene(seed)
+        logger = MemoryLogger()
+        module = OnlineAdaptationModule(
+            strategy,
+            SelfSupervisedLoss(),
+            OdometryBackend(),
+            SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
+            update_cycles=CYCLES,
+            seed=index,
+            fast_path=fast_path,
+        )
+        trainer = L.Trainer(
+            accelerator="cpu",
+            max_epochs=1,
+            logger=logger,
+            callbacks=list(callbacks),
+            enable_checkpointing=False,
+            enable_progress_bar=False,
+            enable_model_summary=False,
+        )
+        trainer.fit(module, DataLoader(SceneFrames(scene), batch_size=None))
+        _, T_world_cam = module.slam.odometry_trajectory()
+        steps.append(np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:])
+        for _, metrics in logger.history:
+            keys = sorted(k for k in metrics if k.endswith("/loss") or k.endswith("/photometric"))
+            if keys:
+                losses.append([metrics[k] for k in keys])
+    return np.concatenate(steps), np.array(losses)
+
+
+def _assert_same_results(fast_strategy, fast, naive_strategy, naive, atol=TOLERANCE) -> None:
+    (fast_steps, fast_losses), (naive_steps, naive_losses) = fast, naive
+    np.testing.assert_allclose(fast_steps, naive_steps, rtol=0, atol=atol)
+    assert fast_losses.shape == naive_losses.shape
+    np.testing.assert_allclose(fast_losses, naive_losses, rtol=0, atol=atol)
+    for name, learner in fast_strategy.learners.items():
+        other = naive_strategy.learners[name].state_dict()
+        for key, value in learner.state_dict().items():
+            torch.testing.assert_close(value, other[key], rtol=0, atol=atol, msg=key)
+
+
+SPLIT = FastPathOptions(split_replay=True)
+CASES = [pytest.param(name, FastPathOptions(), id=name) for name in STRATEGIES.names()] + [
+    pytest.param("dual", SPLIT, id="dual-split_replay"),
+    pytest.param("general", SPLIT, id="general-split_replay"),
+    pytest.param("dual", FastPathOptions(channels_last=True), id="dual-channels_last"),
+]
+
+
+@pytest.mark.parametrize(("name", "options"), CASES)
+def test_fast_and_naive_paths_give_the_same_poses_losses_and_weights(name, options):
+    # Two scenes: the second starts from the first's weights (dual: the expert takes the
+    # generalizer's, EWC's penalty is active), and the cache must start afresh. The default
+    # options reuse only what the naive step computes in the same call: bit-identical results.
+    fast_strategy, naive_strategy = _strategy(name), _strategy(name)
+    fast = _deploy(fast_strategy, options)
+    naive = _deploy(naive_strategy, False)
+    if fast_strategy.updating_learners():
+        assert len(fast[1]) == 2 * (FRAMES - 2)  # every frame from the third adapts
+    atol = 0.0 if options == FastPathOptions() else TOLERANCE
+    _assert_same_results(fast_strategy, fast, naive_strategy, naive, atol)
+
+
+def test_dual_encodes_each_batch_once_per_frame_and_the_experts_pairs_once():
+    strategy = _strategy("dual")
+    calls = _EncoderCalls(strategy)
+    _deploy(strategy, True, scenes=(1,))
+    adapted = FRAMES - 2
+    # The generalizer's replay-mixed batch is encoded whole once per frame; the expert encodes
+    # its target once per frame, pair (0, 1) for the scene's second frame (no triplet yet),
+    # both pairs of the first triplet and then only the new pair (t-1, t) per frame.
+    assert calls.images == {
+        "generalizer.depth_net": adapted * (1 + REPLAY_ENVIRONMENTS),
+        "generalizer.pose_net": adapted * 2 * (1 + REPLAY_ENVIRONMENTS),
+        "expert.depth_net": adapted,
+        "expert.pose_net": 1 + 2 + (adapted - 1),
+    }
+    naive_strategy = _strategy("dual")
+    naive_calls = _EncoderCalls(naive_strategy)
+    _deploy(naive_strategy, False, scenes=(1,))
+    assert naive_calls.images["expert.depth_net"] == adapted * CYCLES
+
+
+def test_split_replay_encodes_each_online_image_once_for_both_learners():
+    strategy = _strategy("dual")
+    calls = _EncoderCalls(strategy)
+    _deploy(strategy, SPLIT, scenes=(1,))
+    adapted = FRAMES - 2
+    # Generalizer first: the online target and pair (t-1, t) once per frame (both pairs on the
+    # first triplet) and the replay samples; the expert reuses all of it and encodes only
+    # pair (0, 1) for the scene's second frame.
+    assert calls.images == {
+        "generalizer.depth_net": adapted * (1 + REPLAY_ENVIRONMENTS),
+        "generalizer.pose_net": adapted + 1 + adapted * 2 * REPLAY_ENVIRONMENTS,
+        "expert.depth_net": 0,
+        "expert.pose_net": 1,
+    }
+
+
+class _DivergedDual(DualNetworkStrategy):
+    """The expert's depth encoder differs from the generalizer's after the scene start."""
+
+    def on_scene_start(self, scene) -> None:
+        super().on_scene_start(scene)
+        with torch.no_grad():
+            self.learners["expert"].depth_net.encoder.resnet.conv1.weight.mul_(1.05)
+
+
+def test_learners_with_different_encoders_do_not_share_features():
+    fast_strategy = _strategy(_DivergedDual)
+    calls = _EncoderCalls(fast_strategy)
+    fast = _deploy(fast_strategy, SPLIT, scenes=(1,))
+    assert calls.images["expert.depth_net"] == FRAMES - 2  # its own, once per frame
+    assert calls.images["expert.pose_net"] == 1  # the pose encoders are still identical
+    naive_strategy = _strategy(_DivergedDual)
+    naive = _deploy(naive_strategy, False, scenes=(1,))
+    _assert_same_results(fast_strategy, fast, naive_strategy, naive)
+
+
+class _ChangeEncoderMidScene(L.Callback):
+    """Writes into the expert's pose encoder in place before the fourth frame, when the cache
+    holds pose features of pair (1, 2) computed with the old weights (by the expert itself, or
+    with split_replay by the generalizer for both)."""
+
+    def on_train_batch_start(self, trainer, module, batch, batch_idx) -> None:
+        if batch_idx == 3:
+            with torch.no_grad():
+                module.strategy.learners["expert"].pose_net.encoder.resnet.conv1.weight.mul_(1.05)
+
+
+@pytest.mark.parametrize("options", [FastPathOptions(), SPLIT], ids=["default", "split_replay"])
+def test_weights_written_mid_scene_invalidate_cached_features(options):
+    fast_strategy, naive_strategy = _strategy("dual"), _strategy("dual")
+    fast = _deploy(fast_strategy, options, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
+    naive = _deploy(naive_strategy, False, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
+    _assert_same_results(fast_strategy, fast, naive_strategy, naive)
+
+
+def test_unfrozen_encoders_are_recomputed_every_cycle_and_match_the_naive_path():
+    fast_strategy = _strategy("general", freeze_encoders=False)
+    naive_strategy = _strategy("general", freeze_encoders=False)
+    learner = fast_strategy.learners["network"]
+    encoder_before = {k: v.clone() for k, v in learner.depth_net.encoder.state_dict().items()}
+    calls = _EncoderCalls(fast_strategy)
+    fast = _deploy(fast_strategy, True, scenes=(1,))
+    naive = _deploy(naive_strategy, False, scenes=(1,))
+    adapted = FRAMES - 2
+    assert calls.images["network.depth_net"] == adapted * CYCLES * (1 + REPLAY_ENVIRONMENTS)
+    encoder_after = learner.depth_net.encoder.state_dict()
+    assert any(not torch.equal(v, encoder_after[k]) for k, v in encoder_before.items())
+    _assert_same_results(fast_strategy, fast, naive_strategy, naive)
+
+
+def test_cache_gives_nothing_for_unfrozen_encoders_but_the_identity_errors():
+    strategy = _strategy("expert", freeze_encoders=False)
+    learner = strategy.learners["network"]
+    online = SceneTriplets([_scene(1, num_frames=3)])[0]
+    cache = FrozenFeatureCache(SelfSupervisedLoss(), FastPathOptions())
+    cache.start_frame((0, 1, 2), [learner])
+    features = cache.features(learner, online, online, (0, 1, 2))
+    assert features.depth is None and features.pose_earlier_target is None
+    assert features.pose_target_later is None
+    assert features.identity_errors.shape == (1, 2, HEIGHT, WIDTH)
+
+
+def test_regrouping_follows_in_place_weight_changes():
+    cache = FrozenFeatureCache(SelfSupervisedLoss(), FastPathOptions())
+    torch.manual_seed(0)
+    a = ResNetEncoder().eval().requires_grad_(False)
+    b = ResNetEncoder().eval().requires_grad_(False)
+    b.load_state_dict(a.state_dict())
+    assert cache._groups_current([a, b]) is False
+    cache._regroup([a, b])
+    assert cache._group_of(a) == cache._group_of(b) and cache._groups_current([a, b])
+    with torch.no_grad():
+        b.resnet.bn1.running_mean.add_(1.0)
+    assert not cache._groups_current([a, b])
+    cache._regroup([a, b])
+    assert cache._group_of(a) != cache._group_of(b)
+
+
+def test_options_need_encoder_features_for_the_reuses_built_on_them():
+    with pytest.raises(ValueError, match="need encoder_features"):
+        FastPathOptions(encoder_features=False, across_triplets=True)
+    assert not FastPathOptions.naive().caches and FastPathOptions().caches
+    only_identity = FastPathOptions(
+        encoder_features=False, across_triplets=False, share_between_learners=False
+    )
+    assert parse_fast_path("identity_errors") == only_identity
+    with pytest.raises(ValueError, match="unknown fast-path options"):
+        parse_fast_path("encoder_features,channels")
+
+
+def test_benchmark_report_compares_with_the_naive_path():
+    cfg = compose_benchmark_config(CONF_DIR, "dual", HEIGHT, WIDTH, cycles=2)
+    report = benchmark(
+        cfg, frames=2, warmup=1, replay=1, fast_path=FastPathOptions(), compare_naive=True
+    )
+    assert report["timed_frames"] == report["naive"]["timed_frames"] == 2
+    assert report["replay_environments"] == 1
+    assert 0 < report["min"] <= report["seconds_per_frame"] <= report["max"]
+    assert report["peak_rss_mb"] > 0 and report["speedup_vs_naive"] > 0
+    assert report["max_abs_pose_diff"] <= TOLERANCE and report["max_abs_loss_diff"] <= TOLERANCE
