@@ -5,8 +5,8 @@ defaults:
   - loss: self_supervised
   - trainer: cpu
   - logger: wandb
-  - experiment: null
   - _self_
+  - experiment: null        # last: an experiment overrides this file's values too
 
 task: pretrain
 seed: 0

@@ -9,8 +9,8 @@ defaults:
   - slam: odometry
   - trainer: cpu
   - logger: wandb
-  - experiment: null
   - _self_
+  - experiment: null        # last: an experiment overrides this file's values too
 
 task: adapt
 seed: 0
@@ -20,6 +20,7 @@ adaptation:
   update_cycles: 5          # c in the paper
   min_distance_m: 0.2       # skip frames until the robot drove this far
   freeze_encoders: true
+  fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
   optimizer:
     _target_: torch.optim.Adam
@@ -33,11 +34,13 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
   batch_size: 4
   min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
   log_images_every_n_steps: 100
-  optimizer:
-    _target_: torch.optim.Adam
-    _partial_: true
-    lr: 1.0e-4
+  optimizer:                # the paper's rate. (At 1e-3 the PoseNet learns the metric scale
+    _target_: torch.optim.Adam  # in ~50 steps but settled on sideways motion, which online
+    _partial_: true             # adaptation did not undo; at 1e-4 it starts at millimetre steps
+    lr: 1.0e-4                  # and the online loop learns scale and direction in scene 1.)
     betas: [0.9, 0.999]
+  lr_scheduler: null        # e.g. CosineAnnealingLR (_partial_, T_max: ${pretraining.steps}),
+                            # stepped per batch
   seed_buffer: true         # the pre-training triplets seed the replay buffer (paper: Cityscapes)
   buffer_samples: null      # at most this many of them, evenly spread (null: all)
   cache: true               # reuse weights pre-trained with the same settings (any strategy)

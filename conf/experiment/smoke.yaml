@@ -1,6 +1,15 @@
 # @package _global_
 # The whole pipeline in about a minute on tiny images: python train.py experiment=smoke
-# (pre-training stage, every deployment scene, outputs and state; numbers are meaningless).
+# Pre-training stage, two deployment scenes of the paper's stream and a short loop scene (laps
+# round one block, revisits from frame 68). The numbers mean nothing: the networks are barely
+# trained. With the pose-graph backend the loop scene exercises detection, verification,
+# optimisation and the map once the loop settings fit an 80-frame scene and untrained networks:
+# the defaults exclude the last 250 frames and expect ImageNet LoopNet features; here the
+# encoder's features score true revisits 0.90-0.97 against <= 0.84 elsewhere, and untrained
+# depth and pose give every candidate a photometric error of 0.3-0.4, so verification is relaxed:
+#   python train.py experiment=smoke slam=gtsam slam.detector.exclude_recent=30 \
+#       slam.detector.search_every=1 slam.detector.cooldown=5 \
+#       slam.detector.similarity_threshold=0.9 slam.verifier.max_photometric_error=0.5
 dataset:
   num_frames: 8
   height: 32
@@ -9,10 +18,44 @@ stream:
   num_frames: 16
   height: 32
   width: 96
+  cache_dir: null             # (defined here too, so the file also composes with pretrain.yaml)
+  scenes:
+    - _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
+      environment: kitti_like
+      scene: 0
+      num_frames: ${stream.num_frames}
+      height: ${stream.height}
+      width: ${stream.width}
+      cache_dir: ${stream.cache_dir}
+    - _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
+      environment: robotcar_like
+      scene: 0
+      num_frames: ${stream.num_frames}
+      height: ${stream.height}
+      width: ${stream.width}
+      cache_dir: ${stream.cache_dir}
+    - _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
+      environment:            # laps round one 30 m block at 2 Hz: the first revisit at frame 68
+        name: smoke_loop
+        base: kitti_like
+        block_length_m: [30.0, 31.0]
+        street_width_m: [11.0, 11.5]
+        fps: 2.0
+        time_jitter_s: 0.0
+        stop_probability: 0.0
+        start_from_rest_probability: 0.0
+        cruise_speed_mps: [8.0, 8.0]
+      scene: 0
+      num_frames: 80
+      height: ${stream.height}
+      width: ${stream.width}
+      cache_dir: ${stream.cache_dir}
 pretraining:
   steps: 4
   batch_size: 2
   log_images_every_n_steps: 2
+adaptation:
+  update_cycles: 2
 trainer:
   max_epochs: 1
   log_every_n_steps: 1

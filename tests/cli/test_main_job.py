@@ -1,4 +1,5 @@
-"""`python train.py` itself: the smoke experiment over the default stream, as a Hydra multirun."""
+"""`python train.py` itself: the smoke experiment (pre-training stage, two scenes of the paper's
+stream and a loop scene through the gtsam backend) as a Hydra multirun."""
 
 from __future__ import annotations
 
@@ -7,7 +8,11 @@ import os
 import subprocess
 import sys
 
-STREAM = ["kitti_like_00", "robotcar_like_00", "kitti_like_01", "robotcar_like_01"]
+STREAM = [
+    "00_kitti_like_kitti_like_00",
+    "01_robotcar_like_robotcar_like_00",
+    "02_smoke_loop_smoke_loop_00",
+]
 
 
 def test_smoke_multirun_pretrains_once_and_deploys_every_strategy_over_the_stream(
@@ -20,6 +25,12 @@ def test_smoke_multirun_pretrains_once_and_deploys_every_strategy_over_the_strea
         "-m",
         "experiment=smoke",
         "strategy=dual,fixed",
+        "slam=gtsam",  # the loop settings of conf/experiment/smoke.yaml's comment
+        "slam.detector.exclude_recent=30",
+        "slam.detector.search_every=1",
+        "slam.detector.cooldown=5",
+        "slam.detector.similarity_threshold=0.9",
+        "slam.verifier.max_photometric_error=0.5",
         "logger=csv",
         f"stream.cache_dir={tmp_path / 'scenes'}",
         f"pretraining.cache_dir={tmp_path / 'pretrained'}",
@@ -36,12 +47,19 @@ def test_smoke_multirun_pretrains_once_and_deploys_every_strategy_over_the_strea
         run_dir = sweep_dir / job
         assert (run_dir / "pretrain" / "weights.pt").is_file()
         summary = json.loads((run_dir / "summary.json").read_text())["scenes"]
-        assert [row["scene"] for row in summary] == [
-            f"{i:02d}_{name.rsplit('_', 1)[0]}_{name}" for i, name in enumerate(STREAM)
-        ]
+        assert [row["scene"] for row in summary] == STREAM
         for row in summary:
+            folder = run_dir / "scenes" / row["scene"]
             assert row["frames_used"] >= 3 and row["ate_m"] >= 0
-            assert (run_dir / "scenes" / row["scene"] / "trajectory.txt").is_file()
+            for name in ("trajectory.txt", "trajectory_odometry.txt", "loops.json", "map.ply"):
+                assert (folder / name).is_file(), f"{folder.name}/{name}"
+        loop_scene = summary[-1]
+        assert loop_scene["loops_accepted"] >= 1, "the loop scene closes no loop"
+        loops = json.loads((run_dir / "scenes" / STREAM[-1] / "loops.json").read_text())
+        accepted = [loop for loop in loops["loops"] if loop["reason"] == "accepted"]
+        for loop in accepted:  # the second lap (from frame 68) revisits the first frames
+            assert loop["frame_later"] >= 68 and loop["frame_earlier"] <= 12, loop
+        assert loop_scene["ate_m"] != loop_scene["ate_m_odometry"], "optimisation moved nothing"
     dual_log = (sweep_dir / "0" / "train.log").read_text()
     assert (
         "pre-training" in dual_log

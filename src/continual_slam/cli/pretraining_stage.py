@@ -32,7 +32,7 @@ from continual_slam.networks.checkpoints import load_weights, save_weights
 log = logging.getLogger(__name__)
 
 #: bump when the pre-training procedure changes what it produces for the same config
-PRETRAINING_VERSION = 1
+PRETRAINING_VERSION = 2
 
 
 def default_cache_dir() -> Path:
@@ -87,7 +87,7 @@ def pretraining_digest(cfg: DictConfig) -> str:
         "pretraining": {
             k: v
             for k, v in OmegaConf.to_container(cfg.pretraining, resolve=True).items()
-            if k in ("steps", "batch_size", "min_distance_m", "optimizer")
+            if k in ("steps", "batch_size", "min_distance_m", "optimizer", "lr_scheduler")
         },
     }
     text = json.dumps(determining, sort_keys=True, default=str)
@@ -126,6 +126,10 @@ def pretrain_weights(
         pose_net,
         loss=instantiate(cfg.loss),
         optimizer=instantiate(cfg.pretraining.optimizer),
+        lr_scheduler=instantiate(scheduler)
+        if (scheduler := cfg.pretraining.get("lr_scheduler"))
+        else None,
+        lr_scheduler_interval="step",
         log_images_every_n_steps=int(cfg.pretraining.log_images_every_n_steps),
     )
     loader = DataLoader(

@@ -22,7 +22,8 @@ class PretrainModule(L.LightningModule):
     """Trains both networks end to end on triplets (t-2, t-1, t) with the self-supervised loss.
 
     optimizer / lr_scheduler are factories (Hydra `_partial_: true`); the paper uses
-    Adam(1e-4, betas 0.9/0.999) with a step decay to 1e-5 after 15 epochs (scheduler per epoch).
+    Adam(1e-4, betas 0.9/0.999) with a step decay to 1e-5 after 15 epochs (scheduler stepped per
+    epoch; lr_scheduler_interval="step" steps it per batch, for short schedules counted in steps).
     """
 
     def __init__(
@@ -34,6 +35,7 @@ class PretrainModule(L.LightningModule):
         lr_scheduler: SchedulerFactory | None = None,
         log_images_every_n_steps: int = 100,
         num_logged_images: int = 2,
+        lr_scheduler_interval: str = "epoch",
     ) -> None:
         super().__init__()
         self.depth_net = depth_net
@@ -43,6 +45,11 @@ class PretrainModule(L.LightningModule):
         self.lr_scheduler_factory = lr_scheduler
         self.log_images_every_n_steps = log_images_every_n_steps
         self.num_logged_images = num_logged_images
+        if lr_scheduler_interval not in ("epoch", "step"):
+            raise ValueError(
+                f"lr_scheduler_interval must be epoch or step, got {lr_scheduler_interval!r}"
+            )
+        self.lr_scheduler_interval = lr_scheduler_interval
 
     def _shared_step(self, batch: Triplet, stage: str) -> torch.Tensor:
         prediction = forward_triplet(self.depth_net, self.pose_net, self.loss, batch)
@@ -83,5 +90,5 @@ class PretrainModule(L.LightningModule):
         scheduler = self.lr_scheduler_factory(optimizer)
         return {
             "optimizer": optimizer,
-            "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"},
+            "lr_scheduler": {"scheduler": scheduler, "interval": self.lr_scheduler_interval},
         }
