@@ -229,17 +229,18 @@ def _reset_peak_rss() -> None:
     """Reset the kernel's peak-RSS mark (VmHWM) of this process, where Linux allows it."""
     try:
         Path("/proc/self/clear_refs").write_text("5")
-    except OSError:
-        pass
+    except OSError:  # not allowed here: the peak then covers the whole process so far
+        return
 
 
 def _peak_rss_mb() -> float:
     try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
+        status = Path("/proc/self/status").read_text().splitlines()
+    except OSError:  # no procfs: the lifetime peak
+        status = []
+    for line in status:
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
 
 
