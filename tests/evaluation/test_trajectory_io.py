@@ -179,8 +179,10 @@ def test_arbitrary_text_is_read_or_rejected_with_file_and_line(tmp_path, text):
         message = str(error)
         located = re.match(rf"^{re.escape(str(path))}:(\d+): ", message)
         assert located or message == f"pose file {path} holds no poses", message
-        if located:
-            assert 1 <= int(located.group(1)) <= text.count("\n") + 1
+        if located:  # the line named is a line of the file that holds data (blank ones skip)
+            lines = text.split("\n")
+            line_number = int(located.group(1))
+            assert 1 <= line_number <= len(lines) and lines[line_number - 1].split(), message
         return
     assert poses.ndim == 3 and poses.shape[1:] == (4, 4) and np.isfinite(poses).all()
     assert len(poses) == sum(1 for line in text.split("\n") if line.split())

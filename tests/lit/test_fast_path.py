@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 from tests.testing.configs import CONF_DIR
-from torch.utils.data import DataLoader
+from tests.testing.engine import run_scene
 
 from continual_slam.benchmarking import (
     MemoryLogger,
@@ -21,13 +21,10 @@ from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
-from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
 from continual_slam.registry import STRATEGIES
-from continual_slam.slam import OdometryBackend
 from continual_slam.strategies import DualNetworkStrategy
-from continual_slam.strategies.base import SceneInfo
 
 HEIGHT, WIDTH, CYCLES, FRAMES = 32, 96, 3, 6
 REPLAY_ENVIRONMENTS = 2
@@ -81,25 +78,16 @@ def _deploy(strategy, fast_path, scenes=(1, 2), callbacks=()):
     for index, seed in enumerate(scenes):
         scene = _scene(seed)
         logger = MemoryLogger()
-        module = OnlineAdaptationModule(
+        module = run_scene(
             strategy,
-            SelfSupervisedLoss(),
-            OdometryBackend(),
-            SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
+            scene,
+            index=index,
             update_cycles=CYCLES,
             seed=index,
             fast_path=fast_path,
-        )
-        trainer = L.Trainer(
-            accelerator="cpu",
-            max_epochs=1,
             logger=logger,
-            callbacks=list(callbacks),
-            enable_checkpointing=False,
-            enable_progress_bar=False,
-            enable_model_summary=False,
+            callbacks=callbacks,
         )
-        trainer.fit(module, DataLoader(SceneFrames(scene), batch_size=None))
         _, T_world_cam = module.slam.odometry_trajectory()
         steps.append(np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:])
         for _, metrics in logger.history:

@@ -46,6 +46,9 @@ def run_scene(
     update_cycles: int = 2,
     min_distance_m: float = 0.2,
     seed: int = 0,
+    fast_path=True,
+    logger=False,
+    callbacks=(),
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module."""
     module = OnlineAdaptationModule(
@@ -56,11 +59,13 @@ def run_scene(
         update_cycles=update_cycles,
         min_distance_m=min_distance_m,
         seed=seed,
+        fast_path=fast_path,
     )
     trainer = L.Trainer(
         accelerator="cpu",
         max_epochs=1,
-        logger=False,
+        logger=logger,
+        callbacks=list(callbacks),
         enable_checkpointing=False,
         enable_progress_bar=False,
         enable_model_summary=False,
