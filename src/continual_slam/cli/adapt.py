@@ -188,6 +188,8 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "frames_total": module.frames_total,
         "frames_used": module.frames_used,
         "frames_skipped": module.frames_skipped,
+        "frames_unreadable": len(module.unreadable_frames),
+        "unreadable_frame_indices": module.unreadable_frames,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
         **module.slam.summary(),

@@ -18,47 +18,26 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 from torch import Tensor
 from torch.utils.data import Dataset
 
+from continual_slam.data.files import (
+    CorruptImageError,
+    DatasetFormatError,
+    check_increasing,
+    read_number_rows,
+    read_rgb_image,
+)
+from continual_slam.data.resize import ImageFit
 from continual_slam.data.types import Frame
-from continual_slam.geometry import rescale_intrinsics
 from continual_slam.registry import DATASETS
 
 log = logging.getLogger(__name__)
 
 SPEED_SOURCES = ("file", "poses")
 CAMERAS = {"image_2": "P2", "image_0": "P0"}
-
-
-class DatasetFormatError(ValueError):
-    """A dataset file that is missing or malformed; the message names the file (and line)."""
-
-
-def read_number_rows(path: Path, columns: int) -> np.ndarray:
-    """(rows, columns) float64 table of a whitespace-separated text file; blank lines skipped."""
-    rows = []
-    for line_number, line in enumerate(path.read_text().splitlines(), start=1):
-        words = line.split()
-        if not words:
-            continue
-        if len(words) != columns:
-            raise DatasetFormatError(
-                f"{path}, line {line_number}: expected {columns} number(s), got {len(words)}"
-            )
-        try:
-            values = [float(word) for word in words]
-        except ValueError:
-            raise DatasetFormatError(
-                f"{path}, line {line_number}: not a number in {line.strip()!r}"
-            ) from None
-        if not all(np.isfinite(values)):
-            raise DatasetFormatError(f"{path}, line {line_number}: non-finite value")
-        rows.append(values)
-    return np.asarray(rows, np.float64).reshape(len(rows), columns)
 
 
 def read_calibration(path: Path) -> dict[str, np.ndarray]:
@@ -101,7 +80,8 @@ class KittiOdometrySequence(Dataset):
     height / width: output image size (None: the files' size); camera: "auto" (image_2 if
     present, else image_0), "image_2" or "image_0"; speed_source: "file" (speed.txt) or
     "poses" (derived from ground-truth poses and times); environment: the label of the domain
-    the scene belongs to (continual learning keeps one replay share per label).
+    the scene belongs to (continual learning keeps one replay share per label); resize_policy:
+    "resize" or "crop" (`continual_slam.data.resize.ImageFit`).
 
     Attributes: times_s, speeds_mps (N,); K (3, 3) at height x width;
     ground_truth_T_world_cam (N, 4, 4) or None; environment, scene_name.
@@ -116,6 +96,7 @@ class KittiOdometrySequence(Dataset):
         camera: str = "auto",
         speed_source: str = "file",
         environment: str = "kitti",
+        resize_policy: str = "resize",
     ) -> None:
         self.root = Path(root).expanduser()
         self.sequence = f"{sequence:02d}" if isinstance(sequence, int) else str(sequence)
@@ -131,25 +112,19 @@ class KittiOdometrySequence(Dataset):
         count = len(self.image_paths)
 
         self.times_s = self._column(sequence_dir / "times.txt", count, required=True)
-        steps = np.diff(self.times_s)
-        if (steps <= 0).any():
-            line = int(np.flatnonzero(steps <= 0)[0]) + 2
-            raise DatasetFormatError(
-                f"{sequence_dir / 'times.txt'}, line {line}: timestamps must increase"
-            )
+        check_increasing(self.times_s, sequence_dir / "times.txt")
         self.ground_truth_T_world_cam = self._poses(self.root / "poses" / f"{self.sequence}.txt")
         self.speed_source = speed_source
         self.speeds_mps = self._speeds(sequence_dir, speed_source, count)
 
-        first = self._decode(self.image_paths[0])
+        first = read_rgb_image(self.image_paths[0])
         self.native_size = first.shape[:2]
         self.height = int(height) if height is not None else self.native_size[0]
         self.width = int(width) if width is not None else self.native_size[1]
+        self.fit = ImageFit(tuple(self.native_size), (self.height, self.width), resize_policy)
         projection = self._projection(sequence_dir / "calib.txt")
         K_native = torch.as_tensor(projection[:, :3], dtype=torch.float64)
-        self.K = rescale_intrinsics(
-            K_native, self.width / self.native_size[1], self.height / self.native_size[0]
-        ).float()
+        self.K = self.fit.intrinsics(K_native).float()
         depth_dir = sequence_dir / "depth"
         self.depth_paths = (
             [depth_dir / f"{path.stem}.npy" for path in self.image_paths]
@@ -236,32 +211,6 @@ class KittiOdometrySequence(Dataset):
             raise DatasetFormatError(f"{path}, line {line}: speed must not be negative")
         return speeds
 
-    @staticmethod
-    def _decode(path: Path) -> np.ndarray:
-        """(H, W, 3) float32 RGB in [0, 1]; grayscale is replicated to three channels."""
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise DatasetFormatError(f"cannot decode image {path}")
-        scale = 65535.0 if image.dtype == np.uint16 else 255.0
-        if image.ndim == 2:
-            image = np.repeat(image[..., None], 3, axis=2)
-        elif image.shape[2] == 4:
-            image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB)
-        else:
-            image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-        return image.astype(np.float32) / np.float32(scale)
-
-    def _resize(self, array: np.ndarray, nearest: bool) -> np.ndarray:
-        if array.shape[:2] == (self.height, self.width):
-            return array
-        if nearest:  # depth must not be blended across object boundaries
-            interpolation = cv2.INTER_NEAREST
-        elif self.height < array.shape[0]:
-            interpolation = cv2.INTER_AREA
-        else:
-            interpolation = cv2.INTER_LINEAR
-        return cv2.resize(array, (self.width, self.height), interpolation=interpolation)
-
     # --- the dataset -------------------------------------------------------------------------
 
     def __len__(self) -> int:
@@ -271,13 +220,13 @@ class KittiOdometrySequence(Dataset):
         if not -len(self) <= index < len(self):
             raise IndexError(f"frame {index} outside the sequence's {len(self)} frames")
         index = index % len(self)
-        image = self._decode(self.image_paths[index])
+        image = read_rgb_image(self.image_paths[index])
         if image.shape[:2] != tuple(self.native_size):
-            raise DatasetFormatError(
+            raise CorruptImageError(
                 f"{self.image_paths[index]} is {image.shape[1]}x{image.shape[0]}, the sequence's "
                 f"first image {self.native_size[1]}x{self.native_size[0]}"
             )
-        image = self._resize(image, nearest=False)
+        image = self.fit.image(image)
         return Frame(
             image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
             K=self.K.clone(),
@@ -306,4 +255,4 @@ class KittiOdometrySequence(Dataset):
             raise DatasetFormatError(
                 f"{path} has shape {depth.shape}, expected the image size {tuple(self.native_size)}"
             )
-        return torch.from_numpy(self._resize(depth.astype(np.float32), nearest=True))[None]
+        return torch.from_numpy(self.fit.image(depth.astype(np.float32), nearest=True))[None]

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
+from dataclasses import dataclass
 
 import lightning as L
 import numpy as np
 import torch
 from torch.utils.data import IterableDataset
 
+from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
@@ -18,16 +21,34 @@ from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.slam.base import SlamBackend
 from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class UnreadableFrame:
+    """Stands in for a frame whose image could not be decoded (skipped, warned and counted)."""
+
+    index: int
+    reason: str
+
 
 class SceneFrames(IterableDataset):
-    """The frames of one scene in order, for a DataLoader with batch_size=None."""
+    """The frames of one scene in order, for a DataLoader with batch_size=None.
+
+    A frame whose image is corrupt (`CorruptImageError`) comes as an UnreadableFrame, so the
+    online loop skips it and counts it instead of stopping the scene.
+    """
 
     def __init__(self, scene) -> None:
         self.scene = scene
 
     def __iter__(self):
         for index in range(len(self.scene)):
-            yield self.scene[index]
+            try:
+                yield self.scene[index]
+            except CorruptImageError as error:
+                log.warning("skipping frame %d: %s", index, error)
+                yield UnreadableFrame(index, str(error))
 
     def __len__(self) -> int:
         return len(self.scene)
@@ -81,6 +102,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.window_distances_m: deque[float] = deque(maxlen=2)
         self.frames_total = 0
         self.frames_used = 0
+        self.unreadable_frames: list[int] = []
         self.seconds_adapting = 0.0
 
     @property
@@ -108,8 +130,11 @@ class OnlineAdaptationModule(L.LightningModule):
     def on_train_end(self) -> None:
         self.strategy.on_scene_end(self.scene)
 
-    def training_step(self, frame: Frame, frame_number: int) -> None:
+    def training_step(self, frame: Frame | UnreadableFrame, frame_number: int) -> None:
         self.frames_total += 1
+        if isinstance(frame, UnreadableFrame):
+            self.unreadable_frames.append(frame.index)
+            return None
         distance_m = self.gate.offer(frame)
         if distance_m is None:
             return None
