@@ -189,6 +189,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "frames_used": module.frames_used,
         "frames_skipped": module.frames_skipped,
         "frames_unreadable": len(module.unreadable_frames),
+        "speed_source": getattr(scene, "speed_source_description", None),
         "unreadable_frame_indices": module.unreadable_frames,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
