@@ -24,7 +24,7 @@ from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass  # not frozen: Lightning moves batches with apply_to_collection
 class UnreadableFrame:
     """Stands in for a frame whose image could not be decoded (skipped, warned and counted)."""
 
