@@ -1,54 +1,10 @@
-from pathlib import Path
-
-import cv2
 import numpy as np
 import pytest
 import torch
+from tests.data.kitti_support import CX, CY, FX, FY, HEIGHT, WIDTH, projection, write_sequence
 
 from continual_slam.data.kitti_odometry import DatasetFormatError, KittiOdometrySequence
 from continual_slam.registry import DATASETS
-
-FX, FY, CX, CY = 50.0, 48.0, 15.5, 10.25
-HEIGHT, WIDTH = 20, 32
-
-
-def _projection(fx=FX, fy=FY, cx=CX, cy=CY, tx=0.0) -> str:
-    return " ".join(f"{v:.6e}" for v in [fx, 0, cx, tx, 0, fy, cy, 0, 0, 0, 1, 0])
-
-
-def write_sequence(
-    root: Path,
-    count: int = 4,
-    camera: str = "image_0",
-    calib: str | None = None,
-    times: str | None = None,
-    speeds: str | None = None,
-    poses: str | None = None,
-    step_m: float = 1.0,
-    dt_s: float = 0.1,
-) -> Path:
-    """A tiny sequence 03 in the official layout; images hold a known ramp per frame."""
-    sequence = root / "sequences" / "03"
-    (sequence / camera).mkdir(parents=True)
-    for i in range(count):
-        ramp = (np.arange(WIDTH)[None].repeat(HEIGHT, 0) * 7 + 10 * i) % 256
-        image = ramp.astype(np.uint8)
-        if camera == "image_2":
-            image = np.stack([image, 255 - image, np.full_like(image, 40)], -1)  # BGR
-        cv2.imwrite(str(sequence / camera / f"{i:06d}.png"), image)
-    if calib is None:
-        calib = f"P0: {_projection()}\nP1: {_projection(tx=-20.0)}\n"
-    (sequence / "calib.txt").write_text(calib)
-    if times is None:
-        times = "".join(f"{i * dt_s:.6e}\n" for i in range(count))
-    (sequence / "times.txt").write_text(times)
-    if speeds is not None:
-        (sequence / "speed.txt").write_text(speeds)
-    if poses is None:
-        poses = "".join(f"1 0 0 0 0 1 0 0 0 0 1 {i * step_m}\n" for i in range(count))
-    (root / "poses").mkdir()
-    (root / "poses" / "03.txt").write_text(poses)
-    return sequence
 
 
 def test_reads_grayscale_frames_intrinsics_times_and_ground_truth(tmp_path):
@@ -64,6 +20,7 @@ def test_reads_grayscale_frames_intrinsics_times_and_ground_truth(tmp_path):
     np.testing.assert_allclose(frame.image[0, 5].numpy(), expected, atol=1e-6)
     np.testing.assert_allclose(frame.K.numpy(), [[FX, 0, CX], [0, FY, CY], [0, 0, 1]], rtol=1e-6)
     assert frame.timestamp_s == pytest.approx(0.2) and frame.speed_mps == 3.0 and frame.index == 2
+    assert sequence.speed_source_description == "file"
     assert sequence.ground_truth_T_world_cam.shape == (4, 4, 4)
     assert sequence.ground_truth_T_world_cam[3, 2, 3] == 3.0
     assert [f.index for f in sequence] == [0, 1, 2, 3]
@@ -72,7 +29,7 @@ def test_reads_grayscale_frames_intrinsics_times_and_ground_truth(tmp_path):
 
 
 def test_colour_camera_uses_p2_and_intrinsics_follow_the_configured_size(tmp_path):
-    calib = f"P0: {_projection(fx=1.0)}\nP2: {_projection()}\n"
+    calib = f"P0: {projection(fx=1.0)}\nP2: {projection()}\n"
     write_sequence(tmp_path, camera="image_2", calib=calib, speeds="0\n0\n0\n0\n")
     sequence = KittiOdometrySequence(tmp_path, 3, height=HEIGHT // 2, width=WIDTH * 2)
     frame = sequence[0]
@@ -94,6 +51,43 @@ def test_speed_from_poses_only_when_asked(tmp_path):
         KittiOdometrySequence(tmp_path, "03", speed_source="oxts?")
 
 
+def test_frame_range_slices_images_times_speeds_and_ground_truth_alike(tmp_path):
+    # positions x = t^2: the central-difference speed differs per frame, so slicing shows
+    poses = "".join(f"1 0 0 {(i * 0.1) ** 2:.6f} 0 1 0 0 0 0 1 0\n" for i in range(9))
+    write_sequence(tmp_path, count=9, poses=poses)
+    full = KittiOdometrySequence(tmp_path, "03", speed_source="poses")
+    part = KittiOdometrySequence(
+        tmp_path, "03", speed_source="poses", first_frame=2, last_frame=7, stride=2
+    )
+    assert len(part) == 3 and part.frame_numbers.tolist() == [2, 4, 6]
+    assert [path.name for path in part.image_paths] == ["000002.png", "000004.png", "000006.png"]
+    np.testing.assert_allclose(part.times_s, full.times_s[[2, 4, 6]])
+    np.testing.assert_allclose(part.speeds_mps, full.speeds_mps[[2, 4, 6]])  # from all frames
+    np.testing.assert_allclose(part.speeds_mps, [0.4, 0.8, 1.2], rtol=1e-6)
+    np.testing.assert_allclose(
+        part.ground_truth_T_world_cam, full.ground_truth_T_world_cam[[2, 4, 6]]
+    )
+    frame = part[1]  # items are numbered within the selection
+    assert frame.index == 1 and frame.timestamp_s == pytest.approx(0.4)
+    torch.testing.assert_close(frame.image, full[4].image)
+    assert part.speed_source_description == "poses (derived from ground truth; not a sensor)"
+
+
+@pytest.mark.parametrize(
+    ("selection", "message"),
+    [
+        ({"first_frame": 4}, r"first_frame 4 outside the sequence's frames 0-3"),
+        ({"first_frame": 2, "last_frame": 1}, r"last_frame 1 must lie in 2-3"),
+        ({"last_frame": 4}, r"last_frame 4 must lie in 0-3"),
+        ({"stride": 0}, r"stride must be at least 1"),
+    ],
+)
+def test_impossible_frame_ranges_are_refused(tmp_path, selection, message):
+    write_sequence(tmp_path, speeds="1\n1\n1\n1\n")
+    with pytest.raises(ValueError, match=message):
+        KittiOdometrySequence(tmp_path, "03", **selection)
+
+
 def test_speed_from_poses_needs_ground_truth(tmp_path):
     write_sequence(tmp_path)
     (tmp_path / "poses" / "03.txt").unlink()
@@ -105,9 +99,9 @@ def test_speed_from_poses_needs_ground_truth(tmp_path):
 @pytest.mark.parametrize(
     ("files", "message"),
     [
-        ({"calib": f"P0: {_projection()} 7\n"}, r"calib.txt, line 1: row P0 needs 12 numbers"),
+        ({"calib": f"P0: {projection()} 7\n"}, r"calib.txt, line 1: row P0 needs 12 numbers"),
         ({"calib": "P0: 1 0 x 0 0 1 0 0 0 0 1 0\n"}, r"calib.txt, line 1: row P0 .*not a number"),
-        ({"calib": f"P1: {_projection()}\n"}, r"calib.txt has no P0 \(or P2\) row"),
+        ({"calib": f"P1: {projection()}\n"}, r"calib.txt has no P0 \(or P2\) row"),
         ({"times": "0\n0.1\n0.2\n"}, r"times.txt has 3 rows but the sequence has 4 images"),
         ({"times": "0\n0.1\n0.1\n0.3\n"}, r"times.txt, line 3: timestamps must increase"),
         ({"times": "0\n0.1\nabc\n0.3\n"}, r"times.txt, line 3: not a number"),
@@ -173,6 +167,7 @@ def test_real_kitti_snippet(shared_data):
     )
     np.testing.assert_allclose(sequence.K.numpy(), expected, rtol=1e-5)
     assert 10.5 < sequence.speeds_mps.mean() < 12.5  # about 11.5 m/s
+    assert sequence.speed_source_description.startswith("poses")
     np.testing.assert_allclose(sequence.ground_truth_T_world_cam[0], np.eye(4), atol=1e-5)
     frame = sequence[50]
     assert frame.image.shape == (3, 96, 320)

@@ -10,7 +10,9 @@ Layout (what the KITTI odometry benchmark ships, plus two optional synthetic ext
     ROOT/poses/XX.txt                      optional ground truth: camera-to-world 3x4 per image
 
 Intrinsics come from the P row of the image folder's camera (P2 for image_2, P0 for image_0),
-rescaled to the configured image size. Images are decoded lazily, one per item.
+rescaled to the configured image size. Images are decoded lazily, one per item. Speed comes from
+speed.txt, from the ground-truth poses and times, or from the KITTI raw OXTS recordings
+(`continual_slam.data.kitti_raw`).
 """
 
 from __future__ import annotations
@@ -30,14 +32,17 @@ from continual_slam.data.files import (
     read_number_rows,
     read_rgb_image,
 )
+from continual_slam.data.frame_range import select_frames
+from continual_slam.data.kitti_raw import oxts_speeds_mps, raw_drive
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
 
 log = logging.getLogger(__name__)
 
-SPEED_SOURCES = ("file", "poses")
+SPEED_SOURCES = ("file", "poses", "oxts")
 CAMERAS = {"image_2": "P2", "image_0": "P0"}
+SPEED_DESCRIPTIONS = {"file": "file", "poses": "poses (derived from ground truth; not a sensor)"}
 
 
 def read_calibration(path: Path) -> dict[str, np.ndarray]:
@@ -78,13 +83,17 @@ class KittiOdometrySequence(Dataset):
 
     root: the folder holding sequences/ and poses/; sequence: "06" (ints are zero-padded);
     height / width: output image size (None: the files' size); camera: "auto" (image_2 if
-    present, else image_0), "image_2" or "image_0"; speed_source: "file" (speed.txt) or
-    "poses" (derived from ground-truth poses and times); environment: the label of the domain
-    the scene belongs to (continual learning keeps one replay share per label); resize_policy:
-    "resize" or "crop" (`continual_slam.data.resize.ImageFit`).
+    present, else image_0), "image_2" or "image_0"; speed_source: "file" (speed.txt), "poses"
+    (derived from ground-truth poses and times) or "oxts" (KITTI raw, sequences 00-10 but 03,
+    needs raw_root: the KITTI raw folder holding the date folders); environment: the label of
+    the domain the scene belongs to (continual learning keeps one replay share per label);
+    resize_policy: "resize" or "crop" (`continual_slam.data.resize.ImageFit`); first_frame,
+    last_frame (inclusive, None: the last), stride: the files' frames the scene uses.
 
-    Attributes: times_s, speeds_mps (N,); K (3, 3) at height x width;
-    ground_truth_T_world_cam (N, 4, 4) or None; environment, scene_name.
+    Attributes, over the N used frames: frame_numbers (N,) their numbers in the sequence's files
+    (item i and row i of every array belong to frame_numbers[i]); times_s, speeds_mps (N,);
+    K (3, 3) at height x width; ground_truth_T_world_cam (N, 4, 4) or None; environment,
+    scene_name; speed_source_description (for metrics.json).
     """
 
     def __init__(
@@ -97,6 +106,10 @@ class KittiOdometrySequence(Dataset):
         speed_source: str = "file",
         environment: str = "kitti",
         resize_policy: str = "resize",
+        raw_root: str | Path | None = None,
+        first_frame: int = 0,
+        last_frame: int | None = None,
+        stride: int = 1,
     ) -> None:
         self.root = Path(root).expanduser()
         self.sequence = f"{sequence:02d}" if isinstance(sequence, int) else str(sequence)
@@ -106,16 +119,24 @@ class KittiOdometrySequence(Dataset):
         if not sequence_dir.is_dir():
             raise DatasetFormatError(f"sequence folder {sequence_dir} not found")
         self.image_dir = self._image_dir(sequence_dir, camera)
-        self.image_paths = sorted(self.image_dir.glob("*.png"))
-        if not self.image_paths:
+        all_image_paths = sorted(self.image_dir.glob("*.png"))
+        if not all_image_paths:
             raise DatasetFormatError(f"no PNG images in {self.image_dir}")
-        count = len(self.image_paths)
+        count = len(all_image_paths)
+        self.frame_numbers = select_frames(count, first_frame, last_frame, stride)
+        self.image_paths = [all_image_paths[i] for i in self.frame_numbers]
 
-        self.times_s = self._column(sequence_dir / "times.txt", count, required=True)
-        check_increasing(self.times_s, sequence_dir / "times.txt")
-        self.ground_truth_T_world_cam = self._poses(self.root / "poses" / f"{self.sequence}.txt")
+        all_times_s = self._column(sequence_dir / "times.txt", count, required=True)
+        check_increasing(all_times_s, sequence_dir / "times.txt")
+        all_T_world_cam = self._poses(self.root / "poses" / f"{self.sequence}.txt", count)
         self.speed_source = speed_source
-        self.speeds_mps = self._speeds(sequence_dir, speed_source, count)
+        self.speeds_mps = self._speeds(
+            sequence_dir, speed_source, raw_root, all_times_s, all_T_world_cam
+        )
+        self.times_s = all_times_s[self.frame_numbers]
+        self.ground_truth_T_world_cam = (
+            None if all_T_world_cam is None else all_T_world_cam[self.frame_numbers]
+        )
 
         first = read_rgb_image(self.image_paths[0])
         self.native_size = first.shape[:2]
@@ -175,30 +196,47 @@ class KittiOdometrySequence(Dataset):
             )
         return values
 
-    def _poses(self, path: Path) -> np.ndarray | None:
+    @staticmethod
+    def _poses(path: Path, count: int) -> np.ndarray | None:
         if not path.is_file():
             return None
         rows = read_number_rows(path, 12)
-        if len(rows) != len(self.image_paths):
+        if len(rows) != count:
             raise DatasetFormatError(
-                f"{path} has {len(rows)} poses but the sequence has {len(self.image_paths)} images"
+                f"{path} has {len(rows)} poses but the sequence has {count} images"
             )
         T = np.tile(np.eye(4), (len(rows), 1, 1))
         T[:, :3, :] = rows.reshape(-1, 3, 4)
         return T
 
-    def _speeds(self, sequence_dir: Path, speed_source: str, count: int) -> np.ndarray:
+    def _speeds(
+        self,
+        sequence_dir: Path,
+        speed_source: str,
+        raw_root: str | Path | None,
+        all_times_s: np.ndarray,
+        all_T_world_cam: np.ndarray | None,
+    ) -> np.ndarray:
+        """(N,) speed in m/s of the used frames; "poses" differentiates over all frames."""
         if speed_source not in SPEED_SOURCES:
             raise ValueError(
                 f"speed_source must be one of {', '.join(SPEED_SOURCES)}; got {speed_source!r}"
             )
+        count = len(all_times_s)
+        if speed_source == "oxts":
+            if raw_root is None:
+                raise ValueError(
+                    "speed_source='oxts' needs raw_root, the KITTI raw folder holding "
+                    f"{raw_drive(self.sequence).date}/"
+                )
+            return oxts_speeds_mps(raw_root, self.sequence, self.frame_numbers, count)
         if speed_source == "poses":
-            if self.ground_truth_T_world_cam is None:
+            if all_T_world_cam is None:
                 raise DatasetFormatError(
                     f"speed_source='poses' needs ground truth at "
                     f"{self.root / 'poses' / (self.sequence + '.txt')}, which is missing"
                 )
-            return speeds_from_poses(self.ground_truth_T_world_cam, self.times_s)
+            return speeds_from_poses(all_T_world_cam, all_times_s)[self.frame_numbers]
         path = sequence_dir / "speed.txt"
         if not path.is_file():
             raise DatasetFormatError(
@@ -209,7 +247,14 @@ class KittiOdometrySequence(Dataset):
         if (speeds < 0).any():
             line = int(np.flatnonzero(speeds < 0)[0]) + 1
             raise DatasetFormatError(f"{path}, line {line}: speed must not be negative")
-        return speeds
+        return speeds[self.frame_numbers]
+
+    @property
+    def speed_source_description(self) -> str:
+        """Where the speeds come from, as metrics.json records it."""
+        if self.speed_source == "oxts":
+            return f"oxts ({raw_drive(self.sequence).folder_name})"
+        return SPEED_DESCRIPTIONS[self.speed_source]
 
     # --- the dataset -------------------------------------------------------------------------
 

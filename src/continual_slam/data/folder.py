@@ -1,0 +1,255 @@
+"""A scene from your own camera: a folder of images with intrinsics, timestamps and speed.
+
+Layout (file names are the defaults; each is a constructor argument, relative to ROOT)::
+
+    ROOT/images/*.png|*.jpg     the frames, in the order of their sorted file names
+    ROOT/intrinsics.yaml        fx, fy, cx, cy in pixels at the images' size (optional: width,
+                                height, checked against the images)
+    ROOT/times.txt              one timestamp in seconds per image (or a constant `fps`)
+    ROOT/speed.csv              rows "timestamp_s,speed_mps" (a header line is allowed), on the
+                                clock of times.txt, interpolated linearly to the images' times
+                                (or a constant `speed_mps`)
+    ROOT/poses.txt              optional ground truth: camera-to-world 3x4 per image (KITTI)
+
+The images must be undistorted (pinhole); intrinsics are rescaled to the configured size.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from continual_slam.data.files import (
+    CorruptImageError,
+    DatasetFormatError,
+    check_increasing,
+    read_number_rows,
+    read_rgb_image,
+)
+from continual_slam.data.frame_range import select_frames
+from continual_slam.data.resize import ImageFit
+from continual_slam.data.types import Frame
+from continual_slam.registry import DATASETS
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+INTRINSICS_KEYS = ("fx", "fy", "cx", "cy")
+
+
+def read_intrinsics(path: Path) -> tuple[np.ndarray, tuple[int, int] | None]:
+    """(3, 3) K in pixels and the (height, width) it declares (None if it declares none)."""
+    if not path.is_file():
+        raise DatasetFormatError(f"intrinsics file {path} not found")
+    try:
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise DatasetFormatError(f"{path} is not valid YAML: {error}") from None
+    if not isinstance(values, dict):
+        raise DatasetFormatError(f"{path} must map {', '.join(INTRINSICS_KEYS)} to numbers")
+    missing = [key for key in INTRINSICS_KEYS if key not in values]
+    if missing:
+        raise DatasetFormatError(f"{path} lacks the key(s) {', '.join(missing)}")
+    numbers = {}
+    for key in (*INTRINSICS_KEYS, "width", "height"):
+        if key not in values:
+            continue
+        value = values[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise DatasetFormatError(f"{path}: {key} must be a number, got {value!r}")
+        positive = key not in ("cx", "cy")
+        if not np.isfinite(value) or (positive and value <= 0):
+            wanted = "positive" if positive else "finite"
+            raise DatasetFormatError(f"{path}: {key} must be {wanted}, got {value}")
+        numbers[key] = float(value)
+    K = np.array([[numbers["fx"], 0, numbers["cx"]], [0, numbers["fy"], numbers["cy"]], [0, 0, 1]])
+    if ("width" in numbers) != ("height" in numbers):
+        raise DatasetFormatError(f"{path}: give both width and height, or neither")
+    size = (int(numbers["height"]), int(numbers["width"])) if "width" in numbers else None
+    return K, size
+
+
+def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(times_s (M,), speeds_mps (M,)) of a CSV of rows "timestamp_s,speed_mps"; the first
+    line may be a header; timestamps must increase and speeds be non-negative."""
+    if not path.is_file():
+        raise DatasetFormatError(f"speed file {path} not found")
+    rows = []
+    lines = [(n, line) for n, line in enumerate(path.read_text().splitlines(), 1) if line.strip()]
+    for position, (line_number, line) in enumerate(lines):
+        cells = [cell.strip() for cell in line.split(",")]
+        if len(cells) != 2:
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: expected 2 columns (timestamp_s, speed_mps), "
+                f"got {len(cells)}"
+            )
+        try:
+            row = [float(cell) for cell in cells]
+        except ValueError:
+            if position == 0:
+                continue  # a header
+            raise DatasetFormatError(
+                f"{path}, line {line_number}: not a number in {line.strip()!r}"
+            ) from None
+        if not np.isfinite(row).all():
+            raise DatasetFormatError(f"{path}, line {line_number}: non-finite value")
+        if row[1] < 0:
+            raise DatasetFormatError(f"{path}, line {line_number}: speed must not be negative")
+        if rows and row[0] <= rows[-1][0]:
+            raise DatasetFormatError(f"{path}, line {line_number}: timestamps must increase")
+        rows.append(row)
+    if len(rows) < 2:
+        raise DatasetFormatError(f"{path} needs at least two rows of timestamp_s, speed_mps")
+    table = np.asarray(rows)
+    return table[:, 0], table[:, 1]
+
+
+def _exactly_one(file_key: str, file: str | None, constant_key: str, constant) -> None:
+    """A value comes from a file or from a constant, never both or neither."""
+    if file is None and constant is None:
+        raise ValueError(f"give {file_key} (a file relative to root) or a constant {constant_key}")
+    if file is not None and constant is not None:
+        raise ValueError(
+            f"give {file_key} or {constant_key}, not both: "
+            f"dataset.{file_key}=null dataset.{constant_key}=... uses the constant"
+        )
+
+
+@DATASETS.register("folder")
+class FolderScene:
+    """One scene from a folder of images; items are Frames in file-name order.
+
+    root: the scene folder; images, intrinsics, times, speed, poses: paths relative to root
+    (times=None: timestamps i / fps; speed=None: the constant speed_mps; poses=None: no ground
+    truth); height / width: output size (None: the images' size); resize_policy: "resize" or
+    "crop" (`continual_slam.data.resize.ImageFit`); environment: the domain label;
+    scene_name: None for the folder's name; first_frame, last_frame (inclusive), stride: the
+    images used.
+
+    Attributes, over the N used images: frame_numbers (N,) their positions in the sorted image
+    list; times_s, speeds_mps (N,); K (3, 3) at height x width; ground_truth_T_world_cam
+    (N, 4, 4) or None; environment, scene_name, speed_source_description.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        images: str = "images",
+        intrinsics: str = "intrinsics.yaml",
+        times: str | None = "times.txt",
+        fps: float | None = None,
+        speed: str | None = "speed.csv",
+        speed_mps: float | None = None,
+        poses: str | None = None,
+        height: int | None = None,
+        width: int | None = None,
+        resize_policy: str = "resize",
+        environment: str = "own_camera",
+        scene_name: str | None = None,
+        first_frame: int = 0,
+        last_frame: int | None = None,
+        stride: int = 1,
+    ) -> None:
+        self.root = Path(root).expanduser()
+        if not self.root.is_dir():
+            raise DatasetFormatError(f"scene folder {self.root} not found")
+        self.environment = environment
+        self.scene_name = scene_name or self.root.name
+        image_dir = self.root / images
+        if not image_dir.is_dir():
+            raise DatasetFormatError(f"image folder {image_dir} not found")
+        all_image_paths = sorted(
+            path for path in image_dir.iterdir() if path.suffix.lower() in IMAGE_SUFFIXES
+        )
+        if not all_image_paths:
+            raise DatasetFormatError(f"no PNG or JPEG images in {image_dir}")
+        count = len(all_image_paths)
+        self.frame_numbers = select_frames(count, first_frame, last_frame, stride)
+        self.image_paths = [all_image_paths[i] for i in self.frame_numbers]
+
+        all_times_s = self._times(times, fps, count)
+        self.times_s = all_times_s[self.frame_numbers]
+        self.speeds_mps, self.speed_source_description = self._speeds(speed, speed_mps)
+        self.ground_truth_T_world_cam = None
+        if poses is not None:
+            rows = read_number_rows(self.root / poses, 12)
+            if len(rows) != count:
+                raise DatasetFormatError(
+                    f"{self.root / poses} has {len(rows)} poses but {image_dir} {count} images"
+                )
+            T_world_cam = np.tile(np.eye(4), (count, 1, 1))
+            T_world_cam[:, :3, :] = rows.reshape(-1, 3, 4)
+            self.ground_truth_T_world_cam = T_world_cam[self.frame_numbers]
+
+        K_native, declared_size = read_intrinsics(self.root / intrinsics)
+        self.native_size = tuple(read_rgb_image(self.image_paths[0]).shape[:2])
+        if declared_size is not None and declared_size != self.native_size:
+            raise DatasetFormatError(
+                f"{self.root / intrinsics} is for {declared_size[1]}x{declared_size[0]} images, "
+                f"but {self.image_paths[0]} is {self.native_size[1]}x{self.native_size[0]}"
+            )
+        size = (
+            int(height) if height is not None else self.native_size[0],
+            int(width) if width is not None else self.native_size[1],
+        )
+        self.fit = ImageFit(self.native_size, size, resize_policy)
+        self.K = self.fit.intrinsics(torch.as_tensor(K_native)).float()
+
+    def _times(self, times: str | None, fps: float | None, count: int) -> np.ndarray:
+        """(count,) timestamps in seconds of all images."""
+        _exactly_one("times", times, "fps", fps)
+        if fps is not None:
+            if not fps > 0:
+                raise ValueError(f"fps must be positive, got {fps}")
+            return np.arange(count) / float(fps)
+        path = self.root / times
+        times_s = read_number_rows(path, 1)[:, 0]
+        if len(times_s) != count:
+            raise DatasetFormatError(
+                f"{path} has {len(times_s)} timestamps but there are {count} images"
+            )
+        check_increasing(times_s, path)
+        return times_s
+
+    def _speeds(self, speed: str | None, speed_mps: float | None) -> tuple[np.ndarray, str]:
+        """(N,) speed in m/s at the used images' times, and where it comes from."""
+        _exactly_one("speed", speed, "speed_mps", speed_mps)
+        if speed_mps is not None:
+            if not speed_mps >= 0:
+                raise ValueError(f"speed_mps must be non-negative, got {speed_mps}")
+            speeds_mps = np.full(len(self.times_s), float(speed_mps))
+            return speeds_mps, f"constant {float(speed_mps)} m/s"
+        path = self.root / speed
+        sample_times_s, sample_speeds_mps = read_speed_csv(path)
+        start_s, end_s = self.times_s[0], self.times_s[-1]
+        if sample_times_s[0] > start_s or sample_times_s[-1] < end_s:
+            raise DatasetFormatError(
+                f"{path} covers {sample_times_s[0]:.6f}-{sample_times_s[-1]:.6f} s, but the "
+                f"images span {start_s:.6f}-{end_s:.6f} s"
+            )
+        speeds_mps = np.interp(self.times_s, sample_times_s, sample_speeds_mps)
+        return speeds_mps, f"file ({path.name}, interpolated)"
+
+    def __len__(self) -> int:
+        return len(self.image_paths)
+
+    def __getitem__(self, index: int) -> Frame:
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"frame {index} outside the scene's {len(self)} frames")
+        index = index % len(self)
+        path = self.image_paths[index]
+        image = read_rgb_image(path)
+        if image.shape[:2] != self.native_size:
+            raise CorruptImageError(
+                f"{path} is {image.shape[1]}x{image.shape[0]}, the scene's first image "
+                f"{self.native_size[1]}x{self.native_size[0]}"
+            )
+        image = self.fit.image(image)
+        return Frame(
+            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
+            K=self.K.clone(),
+            timestamp_s=float(self.times_s[index]),
+            speed_mps=float(self.speeds_mps[index]),
+            index=index,
+        )
