@@ -10,10 +10,12 @@ import pytest
 import torch
 from hydra.errors import InstantiationException
 from omegaconf import open_dict
+from tests.testing.cityscapes import FIRST_NS, write_snippet
 from tests.testing.configs import compose_config
 
 from continual_slam.cli import adapt
 from continual_slam.cli.adapt import run_adaptation
+from continual_slam.cli.pretraining_stage import build_pretraining_triplets
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.run_state import load_run_state
@@ -132,3 +134,37 @@ def test_bad_pretraining_settings_are_refused_before_any_work(tmp_path, override
     with pytest.raises(ValueError, match=message):
         run_adaptation(_config(tmp_path, [override]), tmp_path / "run")
     assert not (tmp_path / "run" / "state").exists()
+
+
+def test_a_snippet_collection_expands_into_one_scene_per_snippet(tmp_path: Path):
+    root = tmp_path / "cityscapes"
+    write_snippet(root, "aachen", "000000", range(0, 5))
+    write_snippet(root, "aachen", "000000", range(30, 34), first_ns=FIRST_NS + 10**11)
+    write_snippet(root, "bochum", "000002", range(0, 3), first_ns=FIRST_NS + 2 * 10**11)
+    size = {"height": 12, "width": 32}
+    cfg = _config(tmp_path)
+    with open_dict(cfg):
+        cfg.stream.pretraining_scenes = [
+            {
+                "_target_": "continual_slam.data.cityscapes.CityscapesSequences",
+                "root": str(root),
+                "cities": ["aachen"],
+                **size,
+            },
+            {
+                "_target_": "continual_slam.data.cityscapes.CityscapesSnippet",
+                "root": str(root),
+                "split": "train",
+                "city": "bochum",
+                "sequence": "000002",
+                **size,
+            },
+        ]
+    triplets, environment = build_pretraining_triplets(cfg)
+    assert environment == "cityscapes"
+    assert [scene.scene_name for scene in triplets.scenes] == [
+        "cityscapes_aachen_000000_000000",
+        "cityscapes_aachen_000000_000030",
+        "cityscapes_bochum_000002_000000",
+    ]
+    assert len(triplets) == 3 + 2 + 1  # frames 0-4 and 30-33 never form a triplet together

@@ -55,8 +55,15 @@ def wants_pretraining(cfg: DictConfig) -> bool:
 
 
 def build_pretraining_triplets(cfg: DictConfig) -> tuple[SceneTriplets, str]:
-    """Keyframe triplets of the pre-training scenes and their (single) environment label."""
-    scenes = [instantiate(scene_cfg) for scene_cfg in pretraining_scene_configs(cfg)]
+    """Keyframe triplets of the pre-training scenes and their (single) environment label.
+
+    An entry that builds a collection with `snippets` (e.g. `CityscapesSequences`) contributes
+    each snippet as its own scene, so no triplet spans two snippets.
+    """
+    scenes = []
+    for scene_cfg in pretraining_scene_configs(cfg):
+        built = instantiate(scene_cfg)
+        scenes.extend(built.snippets if hasattr(built, "snippets") else [built])
     environments = sorted({str(scene.environment) for scene in scenes})
     if len(environments) != 1:
         raise ValueError(
