@@ -22,6 +22,8 @@ adaptation:
   freeze_encoders: true
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
+  max_consecutive_faults: 10  # updates in a row with a non-finite loss or gradient (each one is
+                            # skipped and counted) before the scene stops with an error
   optimizer:
     _target_: torch.optim.Adam
     _partial_: true

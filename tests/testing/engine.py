@@ -49,6 +49,7 @@ def run_scene(
     fast_path=True,
     logger=False,
     callbacks=(),
+    max_consecutive_faults: int = 10,
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module."""
     module = OnlineAdaptationModule(
@@ -60,6 +61,7 @@ def run_scene(
         min_distance_m=min_distance_m,
         seed=seed,
         fast_path=fast_path,
+        max_consecutive_faults=max_consecutive_faults,
     )
     trainer = L.Trainer(
         accelerator="cpu",

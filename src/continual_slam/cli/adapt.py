@@ -100,6 +100,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             seed=cfg.seed + index,
             stream_step_offset=progress.logger_step,
             fast_path=bool(cfg.adaptation.get("fast_path", True)),
+            max_consecutive_faults=int(cfg.adaptation.get("max_consecutive_faults", 10)),
         )
         trainer = build_trainer(
             cfg.trainer,
@@ -191,6 +192,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "frames_unreadable": len(module.unreadable_frames),
         "speed_source": getattr(scene, "speed_source_description", None),
         "unreadable_frame_indices": module.unreadable_frames,
+        "nonfinite_updates": module.nonfinite_updates,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
         **module.slam.summary(),

@@ -39,6 +39,11 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         raise ValueError(
             f"adaptation.min_distance_m must be non-negative, got {adaptation.min_distance_m}"
         )
+    if int(adaptation.get("max_consecutive_faults", 10)) < 1:
+        raise ValueError(
+            "adaptation.max_consecutive_faults must be at least 1, got "
+            f"{adaptation.max_consecutive_faults}"
+        )
     if not cfg.stream.get("scenes"):
         raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
     pretraining = cfg.get("pretraining")

@@ -32,6 +32,10 @@ class UnreadableFrame:
     reason: str
 
 
+class NumericalFaultError(RuntimeError):
+    """Too many update steps in a row had a non-finite loss or gradient."""
+
+
 class SceneFrames(IterableDataset):
     """The frames of one scene in order, for a DataLoader with batch_size=None.
 
@@ -67,6 +71,11 @@ class OnlineAdaptationModule(L.LightningModule):
     it across the update cycles, triplets and learners, bit-identically to the naive step
     (`continual_slam.lit.fast_path`); False recomputes everything in every cycle (the naive
     step); FastPathOptions picks single reuses.
+
+    Numerical faults: an update whose loss or gradient is not finite is skipped before the
+    optimiser step (weights and optimiser state stay as they were), counted in
+    `nonfinite_updates` and logged; `max_consecutive_faults` such updates in a row stop the scene
+    with NumericalFaultError (the state saved after the previous scene stays intact).
     """
 
     def __init__(
@@ -80,10 +89,16 @@ class OnlineAdaptationModule(L.LightningModule):
         seed: int = 0,
         stream_step_offset: int = 0,
         fast_path: bool | FastPathOptions = True,
+        max_consecutive_faults: int = 10,
     ) -> None:
         super().__init__()
         if update_cycles < 1:
             raise ValueError(f"update_cycles must be at least 1, got {update_cycles}")
+        if max_consecutive_faults < 1:
+            raise ValueError(
+                f"max_consecutive_faults must be at least 1, got {max_consecutive_faults}"
+            )
+        self.max_consecutive_faults = max_consecutive_faults
         self.automatic_optimization = False
         self.strategy = strategy
         self.learners = strategy.learners  # registered here so they follow the module's device
@@ -103,6 +118,8 @@ class OnlineAdaptationModule(L.LightningModule):
         self.frames_total = 0
         self.frames_used = 0
         self.unreadable_frames: list[int] = []
+        self.nonfinite_updates = 0
+        self.consecutive_faults = 0
         self.seconds_adapting = 0.0
 
     @property
@@ -190,20 +207,44 @@ class OnlineAdaptationModule(L.LightningModule):
                 loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
                 optimizer.zero_grad(set_to_none=True)
                 self.manual_backward(loss)
+                if not _finite_update(loss, learner):
+                    optimizer.zero_grad(set_to_none=True)
+                    self._count_fault(learner.name, frames)
+                    continue
+                self.consecutive_faults = 0
                 self.strategy.after_backward(learner)
                 optimizer.step()
             if learner is odometry:
                 T_prev_cur = prediction.T_prev_cur[0].detach().double().cpu().numpy()
+                if not np.isfinite(T_prev_cur).all():  # the last pass was a skipped fault
+                    T_prev_cur = None
             metrics[f"adapt/{learner.name}/loss"] = float(loss.detach())
             metrics[f"adapt/{learner.name}/photometric"] = float(
                 prediction.terms.photometric.detach()
             )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
         self.strategy.after_frame(online)
-        if T_prev_cur is None:  # the odometry learner does not adapt: its pose is all we need
+        if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
             T_prev_cur = self._predict_pose(online.target, online.later)
         self._log_frame(metrics, T_prev_cur, online)
         return T_prev_cur
+
+    def _count_fault(self, learner_name: str, frames: FrameIndices) -> None:
+        self.nonfinite_updates += 1
+        self.consecutive_faults += 1
+        log.warning(
+            "non-finite loss or gradient for %s on frames %s: update skipped (%d in a row)",
+            learner_name,
+            frames,
+            self.consecutive_faults,
+        )
+        if self.consecutive_faults >= self.max_consecutive_faults:
+            raise NumericalFaultError(
+                f"scene {self.scene.name}: {self.consecutive_faults} updates in a row had a "
+                f"non-finite loss or gradient (last on frames {frames}, learner "
+                f"{learner_name}); stopped. The weights were never stepped with them, and the "
+                "state saved after the previous scene is intact"
+            )
 
     def _optimizers_by_learner(self) -> dict[int, object]:
         wrapped = self.optimizers()
@@ -225,3 +266,13 @@ class OnlineAdaptationModule(L.LightningModule):
         step = self.stream_step_offset + self.frames_total
         for logger in self.loggers:
             logger.log_metrics(metrics, step=step)
+
+
+def _finite_update(loss: torch.Tensor, learner) -> bool:
+    """Whether the loss and every gradient of the learner's trainable parameters are finite."""
+    if not bool(torch.isfinite(loss)):
+        return False
+    grads = [p.grad for p in learner.parameters() if p.grad is not None]
+    if not grads:
+        return True
+    return bool(torch.isfinite(torch.stack(torch._foreach_norm(grads))).all())
