@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+import torch
 from torch import nn
 
 from continual_slam.data.types import Frame
@@ -23,6 +25,10 @@ class SlamBackend(ABC):
     3. ``trajectory()`` (optimised) and ``odometry_trajectory()`` (chained odometry) at any time;
     4. at scene end ``summary()`` (counts for metrics.json) and ``write_outputs(folder)``
        (backend-specific files in the scene's output folder, returns metrics for metrics.json).
+
+    An in-scene checkpoint takes ``state_dict()`` between two frames; resuming runs ``reset()``,
+    ``set_networks(...)``, ``load_state_dict(state)`` and goes on with the next frame, and then
+    ends (on CPU) bit-identical to a run without the interruption.
     """
 
     @abstractmethod
@@ -47,6 +53,18 @@ class SlamBackend(ABC):
         """Like trajectory(), but the odometry chained without loop closure."""
         return self.trajectory()
 
+    @abstractmethod
+    def state_dict(self) -> dict:
+        """Everything add_frame() and the outputs depend on, as plain Python values and torch
+        tensors (no numpy arrays), so ``torch.load(..., weights_only=True)`` reads it back. The
+        networks are not part of it: they belong to the learner."""
+
+    @abstractmethod
+    def load_state_dict(self, state: dict) -> None:
+        """Continue the scene a state_dict() was taken of; called after reset() and
+        set_networks(). Raises ValueError when the state is of another backend, lacks keys or
+        was saved with other settings (afterwards the backend needs a reset())."""
+
     def summary(self) -> dict:
         return {}
 
@@ -54,3 +72,45 @@ class SlamBackend(ABC):
         """Write backend-specific files of the finished scene into ``folder`` (which exists);
         returns metrics for metrics.json."""
         return {}
+
+
+def check_state(state: object, kind: str, keys: Iterable[str]) -> None:
+    """Raise ValueError unless ``state`` is a dict whose ``type`` is ``kind`` and whose other
+    keys are exactly ``keys``."""
+    if not isinstance(state, dict):
+        raise ValueError(f"a {kind} state must be a dict, got {type(state).__name__}")
+    if state.get("type") != kind:
+        raise ValueError(f"the state is of {state.get('type')!r}, not of {kind!r}")
+    expected = {"type", *keys}
+    missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)
+    if missing or unexpected:
+        raise ValueError(f"{kind} state: missing keys {missing}, unexpected keys {unexpected}")
+
+
+def check_settings(kind: str, saved: dict, current: dict) -> None:
+    """Raise ValueError naming the settings in which a saved state's part differs from this one
+    (replaying a scene under other settings would not reproduce it)."""
+    if not isinstance(saved, dict):
+        raise ValueError(f"{kind} state: settings must be a dict, got {type(saved).__name__}")
+    names = sorted(set(saved) | set(current))
+    differing = [
+        f"{n} {saved.get(n)!r} != {current.get(n)!r}"
+        for n in names
+        if saved.get(n) != current.get(n)
+    ]
+    if differing:
+        raise ValueError(f"{kind} state was saved with other settings: {', '.join(differing)}")
+
+
+def poses_state(poses: np.ndarray) -> torch.Tensor:
+    """(N, 4, 4) float64 poses as a tensor for a state_dict."""
+    return torch.from_numpy(np.array(poses, np.float64))
+
+
+def poses_from_state(poses: torch.Tensor) -> list[np.ndarray]:
+    """The inverse of poses_state: a list of N separate (4, 4) float64 arrays, laid out as the
+    products of the live run are (C-contiguous, each its own buffer)."""
+    array = np.asarray(poses, np.float64)
+    if array.ndim != 3 or array.shape[1:] != (4, 4):
+        raise ValueError(f"poses in a state must be (N, 4, 4), got {array.shape}")
+    return [np.array(pose) for pose in array]

@@ -15,6 +15,7 @@ import torch
 from torch import Tensor
 
 from continual_slam.geometry import backproject
+from continual_slam.slam.base import check_settings, check_state
 
 _PLY_VERTEX = np.dtype(
     [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")]
@@ -100,8 +101,37 @@ class DenseMap:
             points[keep].numpy(), colours.permute(1, 2, 0)[keep].numpy(), self.voxel_size_m
         )
         self._clouds[key] = (points_cam, colours)
-        while self.num_points > self.max_points:
-            self._clouds = {k: (p[::2], c[::2]) for k, (p, c) in self._clouds.items()}
+        while self.num_points > self.max_points:  # copies: views keep the unthinned arrays
+            self._clouds = {k: (p[::2].copy(), c[::2].copy()) for k, (p, c) in self._clouds.items()}
+
+    def _settings(self) -> dict:
+        return {
+            "keyframe_every": self.keyframe_every,
+            "voxel_size_m": self.voxel_size_m,
+            "min_depth_m": self.min_depth_m,
+            "max_depth_m": self.max_depth_m,
+            "max_points": self.max_points,
+        }
+
+    def state_dict(self) -> dict:
+        """The settings and the keyframes' clouds in insertion order: (key, points_cam (P, 3)
+        float32 metres, colours (P, 3) uint8)."""
+        return {
+            "type": type(self).__name__,
+            "settings": self._settings(),
+            "clouds": [
+                (key, torch.from_numpy(points), torch.from_numpy(colours))
+                for key, (points, colours) in self._clouds.items()
+            ],
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        check_state(state, type(self).__name__, ("settings", "clouds"))
+        check_settings(type(self).__name__, state["settings"], self._settings())
+        self._clouds = {
+            int(key): (np.array(points, np.float32), np.array(colours, np.uint8))
+            for key, points, colours in state["clouds"]
+        }
 
     def world_points(self, T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All keyframes' points in the world along T_world_cam (N, 4, 4), indexed by key,

@@ -13,7 +13,7 @@ import logging
 from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ from continual_slam.data.types import Frame
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.geometry import invert_transform
 from continual_slam.registry import SLAM_BACKENDS
-from continual_slam.slam.base import SlamBackend
+from continual_slam.slam.base import SlamBackend, check_state, poses_from_state, poses_state
 from continual_slam.slam.dense_map import DenseMap, plot_map_top_down, ply_bytes
 from continual_slam.slam.loop_detector import (
     Descriptor,
@@ -71,6 +71,15 @@ class LoopRecord:
     @property
     def accepted(self) -> bool:
         return self.reason == ACCEPTED
+
+
+def _loop_record(record: dict) -> LoopRecord:
+    """A LoopRecord from its asdict() form, which must hold exactly the record's fields."""
+    names = {field.name for field in fields(LoopRecord)}
+    if not isinstance(record, dict) or set(record) != names:
+        got = sorted(record) if isinstance(record, dict) else type(record).__name__
+        raise ValueError(f"a loop record in the state needs the fields {sorted(names)}, got {got}")
+    return LoopRecord(**record)
 
 
 def _device(module: nn.Module) -> torch.device:
@@ -225,6 +234,48 @@ class GtsamBackend(SlamBackend):
             candidate.similarity,
             check.photometric_error,
         )
+
+    def state_dict(self) -> dict:
+        """The scene so far: frame indices, chained odometry (N, 4, 4) float64, the kept images
+        (3, H, W) uint8, the loop records (asdict) and the graph's, detector's and map's states.
+        The images make it about 3 H W bytes per used frame."""
+        _, odometry = self.odometry_trajectory()
+        return {
+            "type": type(self).__name__,
+            "indices": list(self._indices),
+            "odometry": poses_state(odometry),
+            "images": list(self._images),
+            "loops": [asdict(record) for record in self.loops],
+            "graph": self.graph.state_dict(),
+            "detector": self.detector.state_dict(),
+            "dense_map": self.dense_map.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        check_state(
+            state,
+            type(self).__name__,
+            ("indices", "odometry", "images", "loops", "graph", "detector", "dense_map"),
+        )
+        graph = self.pose_graph_factory()
+        graph.load_state_dict(state["graph"])
+        self.detector.load_state_dict(state["detector"])
+        self.dense_map.load_state_dict(state["dense_map"])
+        odometry = poses_from_state(state["odometry"])
+        lengths = {
+            "indices": len(state["indices"]),
+            "odometry": len(odometry),
+            "images": len(state["images"]),
+            "graph": len(graph),
+            "detector": len(self.detector),
+        }
+        if len(set(lengths.values())) > 1:
+            raise ValueError(f"gtsam backend state: frames per part differ: {lengths}")
+        self.graph = graph
+        self._indices = [int(index) for index in state["indices"]]
+        self._odometry = odometry
+        self._images = list(state["images"])
+        self.loops = [_loop_record(record) for record in state["loops"]]
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self._indices, np.int64), self.graph.poses()

@@ -20,6 +20,7 @@ import torchvision
 from torch import Tensor, nn
 
 from continual_slam.networks.checkpoints import load_state_dict_strict, read_state_dict
+from continual_slam.slam.base import check_settings, check_state
 
 log = logging.getLogger(__name__)
 
@@ -155,6 +156,40 @@ class LoopDetector:
     def accepted(self, candidate: LoopCandidate) -> None:
         """Tell the detector a candidate entered the graph (starts the cooldown)."""
         self._last_accepted = candidate.key_later
+
+    def _settings(self) -> dict:
+        return {
+            "similarity_threshold": self.similarity_threshold,
+            "exclude_recent": self.exclude_recent,
+            "search_every": self.search_every,
+            "cooldown": self.cooldown,
+        }
+
+    def state_dict(self) -> dict:
+        """The settings, the stored descriptors (N, D) float32 (None before the first), the
+        memory's capacity (so the search runs on the same buffer) and the cooldown's start."""
+        return {
+            "type": type(self).__name__,
+            "settings": self._settings(),
+            "memory": None if self._memory is None else self._memory[: self._count].clone(),
+            "capacity": 0 if self._memory is None else len(self._memory),
+            "last_accepted": self._last_accepted,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        check_state(state, type(self).__name__, ("settings", "memory", "capacity", "last_accepted"))
+        check_settings(type(self).__name__, state["settings"], self._settings())
+        memory, capacity = state["memory"], int(state["capacity"])
+        if memory is not None and not (memory.ndim == 2 and len(memory) <= capacity):
+            raise ValueError(
+                f"loop detector state: memory {tuple(memory.shape)} in a capacity of {capacity}"
+            )
+        self.reset()
+        if memory is not None:
+            self._memory = memory.new_zeros(capacity, memory.shape[1])
+            self._memory[: len(memory)] = memory
+            self._count = len(memory)
+        self._last_accepted = state["last_accepted"]
 
 
 def build_descriptor(loopnet: LoopNet | None, depth_net: nn.Module) -> Descriptor:

@@ -6,7 +6,7 @@ import numpy as np
 
 from continual_slam.data.types import Frame
 from continual_slam.registry import SLAM_BACKENDS
-from continual_slam.slam.base import SlamBackend
+from continual_slam.slam.base import SlamBackend, check_state, poses_from_state, poses_state
 
 
 @SLAM_BACKENDS.register("odometry")
@@ -36,3 +36,20 @@ class OdometryBackend(SlamBackend):
         if not self._poses:
             return np.zeros(0, np.int64), np.zeros((0, 4, 4))
         return np.asarray(self._indices, np.int64), np.stack(self._poses)
+
+    def state_dict(self) -> dict:
+        """Frame indices and the chained poses T_world_cam (N, 4, 4) float64."""
+        _, poses = self.trajectory()
+        return {
+            "type": type(self).__name__,
+            "indices": list(self._indices),
+            "poses": poses_state(poses),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        check_state(state, type(self).__name__, ("indices", "poses"))
+        poses = poses_from_state(state["poses"])
+        if len(poses) != len(state["indices"]):
+            raise ValueError(f"odometry state: {len(state['indices'])} indices, {len(poses)} poses")
+        self._indices = [int(index) for index in state["indices"]]
+        self._poses = poses

@@ -9,14 +9,23 @@ inserts the inverse, which pulls the loop the wrong way; tests pin the direction
 
 Sigmas are 6-vectors in gtsam's Pose3 tangent order: rotation about the camera's x, y, z axes in
 radians, then translation along x (right), y (down), z (forward) in metres.
+
+gtsam's objects do not serialise, so the graph's state is the sequence of operations it was given
+(nodes, edges, optimisations); loading replays them, which leaves iSAM2 as it was.
 """
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 
 import gtsam
 import numpy as np
+import torch
+
+from continual_slam.slam.base import check_settings, check_state
+
+log = logging.getLogger(__name__)
 
 OPTIMIZERS = ("isam2", "lm")
 ROBUST_KERNELS = ("huber", "cauchy", "none")
@@ -73,10 +82,18 @@ class PoseGraph:
             raise ValueError(f"robust_threshold must be positive, got {robust_threshold}")
         if isam2_updates < 1 or lm_max_iterations < 1:
             raise ValueError("isam2_updates and lm_max_iterations must be at least 1")
+        sigmas = {
+            name: _sigmas(name, values)
+            for name, values in [
+                ("odometry_sigmas", odometry_sigmas),
+                ("loop_sigmas", loop_sigmas),
+                ("prior_sigmas", prior_sigmas),
+            ]
+        }
         diagonal = gtsam.noiseModel.Diagonal.Sigmas
-        self._odometry_noise = diagonal(_sigmas("odometry_sigmas", odometry_sigmas))
-        self._prior_noise = diagonal(_sigmas("prior_sigmas", prior_sigmas))
-        loop_noise = diagonal(_sigmas("loop_sigmas", loop_sigmas))
+        self._odometry_noise = diagonal(sigmas["odometry_sigmas"])
+        self._prior_noise = diagonal(sigmas["prior_sigmas"])
+        loop_noise = diagonal(sigmas["loop_sigmas"])
         if robust_kernel == "none":
             self._loop_noise = loop_noise
         else:
@@ -87,12 +104,25 @@ class PoseGraph:
         self.optimizer = optimizer
         self.isam2_updates = isam2_updates
         self.lm_max_iterations = lm_max_iterations
+        self._settings = {
+            **{name: values.tolist() for name, values in sigmas.items()},
+            "robust_kernel": robust_kernel,
+            "robust_threshold": float(robust_threshold),
+            "optimizer": optimizer,
+            "isam2_updates": int(isam2_updates),
+            "lm_max_iterations": int(lm_max_iterations),
+        }
+        self._clear()
+
+    def _clear(self) -> None:
         self._poses: list[np.ndarray] = []
         self._loops: list[gtsam.BetweenFactorPose3] = []
         # LM: every factor so far; iSAM2: the factors and new values not yet given to it.
         self._graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._isam: gtsam.ISAM2 | None = None
+        # (name, *arguments) of every add_* and optimize() so far, arrays as given (float64).
+        self._operations: list[tuple] = []
 
     def __len__(self) -> int:
         return len(self._poses)
@@ -108,8 +138,9 @@ class PoseGraph:
         """Node 0 with a prior at T_world_cam (4, 4) (the identity by default); returns 0."""
         if self._poses:
             raise ValueError("the graph already has its first node")
-        T = np.eye(4) if T_world_cam is None else np.asarray(T_world_cam, np.float64)
+        T = np.eye(4) if T_world_cam is None else np.array(T_world_cam, np.float64)
         self._add(gtsam.PriorFactorPose3(0, _pose3(T), self._prior_noise), 0, T)
+        self._operations.append(("first", T))
         return 0
 
     def add_odometry(self, T_prev_cur: np.ndarray) -> int:
@@ -117,10 +148,11 @@ class PoseGraph:
         frame; returns the new node's key."""
         if not self._poses:
             raise ValueError("add the first node before odometry")
-        T_prev_cur = np.asarray(T_prev_cur, np.float64)
+        T_prev_cur = np.array(T_prev_cur, np.float64)
         key = len(self._poses)
         factor = gtsam.BetweenFactorPose3(key - 1, key, _pose3(T_prev_cur), self._odometry_noise)
         self._add(factor, key, self._poses[-1] @ T_prev_cur)
+        self._operations.append(("odometry", T_prev_cur))
         return key
 
     def add_loop(self, key_earlier: int, key_later: int, T_earlier_later: np.ndarray) -> None:
@@ -131,11 +163,13 @@ class PoseGraph:
                 f"a loop edge needs 0 <= earlier < later < {len(self._poses)}, got "
                 f"({key_earlier}, {key_later})"
             )
+        T_earlier_later = np.array(T_earlier_later, np.float64)
         factor = gtsam.BetweenFactorPose3(
             key_earlier, key_later, _pose3(T_earlier_later), self._loop_noise
         )
         self._add(factor)
         self._loops.append(factor)
+        self._operations.append(("loop", int(key_earlier), int(key_later), T_earlier_later))
 
     @property
     def num_loops(self) -> int:
@@ -161,6 +195,7 @@ class PoseGraph:
         """Re-estimate every node from all edges so far."""
         if not self._poses:
             return
+        self._operations.append(("optimize",))
         if self.optimizer == "isam2":
             result = self._optimize_isam2()
         else:
@@ -190,3 +225,39 @@ class PoseGraph:
         if not self._poses:
             return np.zeros((0, 4, 4))
         return np.stack(self._poses)
+
+    def state_dict(self) -> dict:
+        """The settings, the operations so far ((name, *arguments), transforms as (4, 4) float64
+        tensors) and the estimate (N, 4, 4) float64 they led to."""
+        return {
+            "type": type(self).__name__,
+            "settings": dict(self._settings),
+            "operations": [
+                tuple(torch.from_numpy(a) if isinstance(a, np.ndarray) else a for a in operation)
+                for operation in self._operations
+            ],
+            "poses": torch.from_numpy(self.poses()),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Replace the graph by a replay of the saved operations. An estimate that differs from
+        the saved one (another gtsam build) is logged: the graph is then valid, not identical."""
+        check_state(state, type(self).__name__, ("settings", "operations", "poses"))
+        check_settings(type(self).__name__, state["settings"], self._settings)
+        self._clear()
+        for operation in state["operations"]:
+            self._replay(operation)
+        if not np.array_equal(self.poses(), np.asarray(state["poses"], np.float64)):
+            log.warning("the replayed pose graph differs from the saved estimate")
+
+    def _replay(self, operation: tuple) -> None:
+        methods = {
+            "first": self.add_first,
+            "odometry": self.add_odometry,
+            "loop": self.add_loop,
+            "optimize": self.optimize,
+        }
+        name, *arguments = operation
+        if name not in methods:
+            raise ValueError(f"pose graph state: unknown operation {name!r}")
+        methods[name](*(a.numpy() if isinstance(a, torch.Tensor) else a for a in arguments))
