@@ -22,6 +22,10 @@ adaptation:
   freeze_encoders: true
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
+  checkpoint_every_frames: 0  # in-scene checkpoint after every N incoming frames (0: only after
+                            # each scene); a killed run resumes there, ending bit-identical on CPU
+  max_speed_mps: 70.0       # speed readings above it (or negative, NaN) are replaced by the last
+                            # valid one and counted (continual_slam.lit.input_guard)
   max_consecutive_faults: 10  # updates in a row with a non-finite loss or gradient (each one is
                             # skipped and counted) before the scene stops with an error
   optimizer:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import io
 import os
 import tempfile
@@ -25,8 +26,13 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             os.fsync(file.fileno())
         os.chmod(temporary, 0o644)  # mkstemp creates 0600; saved state is ordinary user data
         os.replace(temporary, path)
-    except BaseException:
+    except BaseException as error:
         Path(temporary).unlink(missing_ok=True)
+        if isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT):
+            kept = f"the previous {path.name} is unchanged" if path.exists() else "nothing written"
+            raise OSError(
+                error.errno, f"no space left on the device writing {path}: {kept}"
+            ) from error
         raise
 
 

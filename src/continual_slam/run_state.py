@@ -2,7 +2,9 @@
 
 `<run>/state/strategy.pt` holds the strategy's state_dict (weights, optimisers, replay buffer,
 seen environments) and the progress through the stream; `<run>/state/progress.json` repeats the
-progress for people. A write goes to a temporary file in the same folder, is flushed to disk and
+progress for people. With in-scene checkpoints, `<run>/state/scene_checkpoint.pt` holds the
+same plus the unfinished scene's progress (removed once that scene's state is saved).
+A write goes to a temporary file in the same folder, is flushed to disk and
 then renamed over the old file, so a crash at any moment leaves either the old or the new state.
 """
 
@@ -18,6 +20,7 @@ from continual_slam.atomic_io import atomic_torch_save, atomic_write_bytes
 
 STATE_FILE = "strategy.pt"
 PROGRESS_FILE = "progress.json"
+SCENE_CHECKPOINT_FILE = "scene_checkpoint.pt"
 
 
 @dataclass
@@ -42,12 +45,59 @@ def load_run_state(state_dir: Path) -> tuple[dict, StreamProgress] | None:
     path = Path(state_dir) / STATE_FILE
     if not path.exists():
         return None
+    saved = _load(path)
+    if not isinstance(saved, dict) or "strategy" not in saved or "progress" not in saved:
+        raise ValueError(f"run state {path} is not a continual_slam state file")
+    return saved["strategy"], StreamProgress(**saved["progress"])
+
+
+@dataclass
+class SceneCheckpoint:
+    """A checkpoint inside the scene that follows `progress.completed_scenes`."""
+
+    strategy_state: dict
+    progress: StreamProgress
+    scene_folder: str
+    module_state: dict
+
+
+def save_scene_checkpoint(state_dir: Path, checkpoint: SceneCheckpoint) -> None:
+    atomic_torch_save(
+        Path(state_dir) / SCENE_CHECKPOINT_FILE,
+        {
+            "strategy": checkpoint.strategy_state,
+            "progress": asdict(checkpoint.progress),
+            "scene_folder": checkpoint.scene_folder,
+            "module": checkpoint.module_state,
+        },
+    )
+
+
+def load_scene_checkpoint(state_dir: Path) -> SceneCheckpoint | None:
+    """The in-scene checkpoint of `state_dir`, or None when there is none."""
+    path = Path(state_dir) / SCENE_CHECKPOINT_FILE
+    if not path.exists():
+        return None
+    saved = _load(path)
+    keys = {"strategy", "progress", "scene_folder", "module"}
+    if not isinstance(saved, dict) or not keys <= set(saved):
+        raise ValueError(f"scene checkpoint {path} is not a continual_slam checkpoint")
+    return SceneCheckpoint(
+        saved["strategy"],
+        StreamProgress(**saved["progress"]),
+        saved["scene_folder"],
+        saved["module"],
+    )
+
+
+def remove_scene_checkpoint(state_dir: Path) -> None:
+    (Path(state_dir) / SCENE_CHECKPOINT_FILE).unlink(missing_ok=True)
+
+
+def _load(path: Path):
     try:
-        saved = torch.load(path, map_location="cpu", weights_only=True)
+        return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:
         raise ValueError(
             f"run state {path} cannot be read (truncated or foreign): {error}"
         ) from error
-    if not isinstance(saved, dict) or "strategy" not in saved or "progress" not in saved:
-        raise ValueError(f"run state {path} is not a continual_slam state file")
-    return saved["strategy"], StreamProgress(**saved["progress"])

@@ -50,18 +50,27 @@ def run_scene(
     logger=False,
     callbacks=(),
     max_consecutive_faults: int = 10,
+    checkpoint_every: int = 0,
+    on_checkpoint=None,
+    resume: dict | None = None,
+    slam=None,
 ) -> OnlineAdaptationModule:
-    """Deploy the strategy on one scene under a real Lightning Trainer; returns the module."""
+    """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
+
+    With `resume` (a module's scene_checkpoint()) the scene continues at its next frame."""
     module = OnlineAdaptationModule(
         strategy,
         SelfSupervisedLoss(),
-        OdometryBackend(),
+        OdometryBackend() if slam is None else slam,
         SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
         update_cycles=update_cycles,
         min_distance_m=min_distance_m,
         seed=seed,
         fast_path=fast_path,
         max_consecutive_faults=max_consecutive_faults,
+        checkpoint_every=checkpoint_every,
+        on_checkpoint=on_checkpoint,
+        resume=resume,
     )
     trainer = L.Trainer(
         accelerator="cpu",
@@ -72,7 +81,8 @@ def run_scene(
         enable_progress_bar=False,
         enable_model_summary=False,
     )
-    trainer.fit(module, DataLoader(SceneFrames(scene), batch_size=None))
+    first_index = 0 if resume is None else int(resume["next_frame"])
+    trainer.fit(module, DataLoader(SceneFrames(scene, first_index), batch_size=None))
     return module
 
 

@@ -3,7 +3,9 @@
 Per scene it writes `scenes/NN_<environment>_<scene>/` (trajectory.txt in KITTI format,
 frame_indices.txt, metrics.json, trajectory.png) and then the state theta_i to `state/`; at the
 end `summary.json` and a table. A run folder that already holds state resumes with the next
-unfinished scene; `init_state=PATH` starts from another run's state folder instead.
+unfinished scene (inside it, from `state/scene_checkpoint.pt`, with
+adaptation.checkpoint_every_frames > 0); `init_state=PATH` starts from another run's state
+folder instead.
 """
 
 from __future__ import annotations
@@ -34,7 +36,16 @@ from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.run_state import StreamProgress, load_run_state, save_run_state
+from continual_slam.run_state import (
+    SCENE_CHECKPOINT_FILE,
+    SceneCheckpoint,
+    StreamProgress,
+    load_run_state,
+    load_scene_checkpoint,
+    remove_scene_checkpoint,
+    save_run_state,
+    save_scene_checkpoint,
+)
 from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 log = logging.getLogger(__name__)
@@ -71,6 +82,15 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     else:
         strategy = build_strategy(cfg)
         progress = _restore(cfg, strategy, state_dir, saved)
+    checkpoint = _valid_scene_checkpoint(state_dir, progress)
+    if checkpoint is not None:
+        strategy.load_state_dict(checkpoint.strategy_state)
+        log.info(
+            "resuming scene %s at frame %d",
+            checkpoint.scene_folder,
+            checkpoint.module_state["next_frame"],
+        )
+    checkpoint_every = int(cfg.adaptation.get("checkpoint_every_frames") or 0)
     loss = instantiate(cfg.loss)
     slam = instantiate(cfg.slam)
 
@@ -90,6 +110,24 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
                 )
             continue
         log.info("scene %d/%d: %s", index + 1, len(cfg.stream.scenes), folder_name)
+        resume = None
+        if checkpoint is not None:
+            if checkpoint.scene_folder != folder_name:
+                raise ValueError(
+                    f"{state_dir / SCENE_CHECKPOINT_FILE} is inside scene "
+                    f"{checkpoint.scene_folder!r}, but the stream now has {folder_name!r} there; "
+                    "use a new run folder"
+                )
+            resume, checkpoint = checkpoint.module_state, None
+
+        def save_checkpoint(module: OnlineAdaptationModule, folder_name=folder_name) -> None:
+            save_scene_checkpoint(
+                state_dir,
+                SceneCheckpoint(
+                    strategy.state_dict(), progress, folder_name, module.scene_checkpoint()
+                ),
+            )
+
         module = OnlineAdaptationModule(
             strategy,
             loss,
@@ -101,6 +139,10 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             stream_step_offset=progress.logger_step,
             fast_path=bool(cfg.adaptation.get("fast_path", True)),
             max_consecutive_faults=int(cfg.adaptation.get("max_consecutive_faults", 10)),
+            checkpoint_every=checkpoint_every,
+            on_checkpoint=save_checkpoint if checkpoint_every else None,
+            resume=resume,
+            max_speed_mps=float(cfg.adaptation.get("max_speed_mps", 70.0)),
         )
         trainer = build_trainer(
             cfg.trainer,
@@ -110,8 +152,11 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             max_steps=-1,
             enable_checkpointing=False,
         )
+        first_index = 0 if resume is None else int(resume["next_frame"])
         loader = DataLoader(
-            SceneFrames(scene), batch_size=None, num_workers=cfg.adaptation.num_workers
+            SceneFrames(scene, first_index),
+            batch_size=None,
+            num_workers=cfg.adaptation.num_workers,
         )
         started = time.perf_counter()
         trainer.fit(module, train_dataloaders=loader)
@@ -126,6 +171,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
         progress.logger_step += module.frames_total
         summary.append({"scene": folder_name, **metrics})
         save_run_state(state_dir, strategy.state_dict(), progress)
+        remove_scene_checkpoint(state_dir)
         if strategy.buffer is not None:
             strategy.buffer.purge()
         _write_summary(output_dir, summary)
@@ -176,6 +222,19 @@ def _restore(
     return StreamProgress()
 
 
+def _valid_scene_checkpoint(state_dir: Path, progress: StreamProgress) -> SceneCheckpoint | None:
+    """The in-scene checkpoint that continues `progress`, or None; a stale one is removed."""
+    checkpoint = load_scene_checkpoint(state_dir)
+    if checkpoint is None:
+        return None
+    if checkpoint.progress.completed_scenes != progress.completed_scenes:
+        # killed after the scene's state was saved and before its checkpoint was removed
+        log.info("removing the stale in-scene checkpoint of %s", checkpoint.scene_folder)
+        remove_scene_checkpoint(state_dir)
+        return None
+    return checkpoint
+
+
 def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wall_s: float) -> dict:
     """Trajectory, frame indices, metrics.json and trajectory.png of one finished scene."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -193,6 +252,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "speed_source": getattr(scene, "speed_source_description", None),
         "unreadable_frame_indices": module.unreadable_frames,
         "nonfinite_updates": module.nonfinite_updates,
+        **module.input_guard.counts,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
         **module.slam.summary(),

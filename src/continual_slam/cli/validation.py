@@ -44,6 +44,10 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
             "adaptation.max_consecutive_faults must be at least 1, got "
             f"{adaptation.max_consecutive_faults}"
         )
+    if not float(adaptation.get("max_speed_mps", 70.0)) > 0:
+        raise ValueError(
+            f"adaptation.max_speed_mps must be positive, got {adaptation.max_speed_mps}"
+        )
     if not cfg.stream.get("scenes"):
         raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
     pretraining = cfg.get("pretraining")

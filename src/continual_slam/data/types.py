@@ -24,6 +24,17 @@ class Frame:
     index: int
     valid_mask: Tensor | None = None
 
+    def to_dict(self) -> dict:
+        """Plain values (tensors, numbers) for checkpoints loadable with weights_only=True."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, values: dict) -> Frame:
+        missing = {f.name for f in fields(cls)} - set(values)
+        if missing:
+            raise ValueError(f"a saved frame lacks {', '.join(sorted(missing))}")
+        return cls(**{f.name: values[f.name] for f in fields(cls)})
+
 
 @dataclass
 class Triplet:

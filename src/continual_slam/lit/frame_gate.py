@@ -36,3 +36,16 @@ class MinDistanceGate:
             return None
         distance, self._accumulated_m = self._accumulated_m, 0.0
         return distance
+
+    def state_dict(self) -> dict:
+        """The distance carried so far and the last frame offered (for in-scene checkpoints)."""
+        last = self._last_frame
+        return {
+            "accumulated_m": self._accumulated_m,
+            "last_frame": None if last is None else last.to_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self._accumulated_m = float(state["accumulated_m"])
+        last = state["last_frame"]
+        self._last_frame = None if last is None else Frame.from_dict(last)

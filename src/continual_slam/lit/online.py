@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import lightning as L
@@ -16,6 +17,7 @@ from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
+from continual_slam.lit.input_guard import InputGuard
 from continual_slam.lit.triplet_forward import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.slam.base import SlamBackend
@@ -43,11 +45,12 @@ class SceneFrames(IterableDataset):
     online loop skips it and counts it instead of stopping the scene.
     """
 
-    def __init__(self, scene) -> None:
+    def __init__(self, scene, first_index: int = 0) -> None:
         self.scene = scene
+        self.first_index = first_index
 
     def __iter__(self):
-        for index in range(len(self.scene)):
+        for index in range(self.first_index, len(self.scene)):
             try:
                 yield self.scene[index]
             except CorruptImageError as error:
@@ -55,17 +58,19 @@ class SceneFrames(IterableDataset):
                 yield UnreadableFrame(index, str(error))
 
     def __len__(self) -> int:
-        return len(self.scene)
+        return len(self.scene) - self.first_index
 
 
 class OnlineAdaptationModule(L.LightningModule):
     """Runs a strategy over one scene with manual optimisation.
 
-    Each training step receives one incoming Frame. Frames under the min-distance are skipped
-    (their motion carried over). With three used frames (t-2, t-1, t) the strategy's learners are
-    updated `update_cycles` times (see `continual_slam.strategies.base` for the hook order) and
-    the odometry learner's pose (t-1 -> t) goes to the SLAM backend. The second used frame of a
-    scene gets its pose from a forward pass without updates, the first defines the world frame.
+    Each training step receives one incoming Frame. Faulty input is handled by the InputGuard's
+    documented policy (`continual_slam.lit.input_guard`); frames under the min-distance are
+    skipped (their motion carried over). With three used frames (t-2, t-1, t) the strategy's
+    learners are updated `update_cycles` times (see `continual_slam.strategies.base` for the hook
+    order) and the odometry learner's pose (t-1 -> t) goes to the SLAM backend. The second used
+    frame of a scene gets its pose from a forward pass without updates, the first defines the
+    world frame.
 
     fast_path (default True) computes what frozen encoders and the images give once and reuses
     it across the update cycles, triplets and learners, bit-identically to the naive step
@@ -76,6 +81,12 @@ class OnlineAdaptationModule(L.LightningModule):
     optimiser step (weights and optimiser state stay as they were), counted in
     `nonfinite_updates` and logged; `max_consecutive_faults` such updates in a row stop the scene
     with NumericalFaultError (the state saved after the previous scene stays intact).
+
+    In-scene checkpoints: with checkpoint_every = K > 0, `on_checkpoint(module)` is called after
+    every K-th incoming frame; `scene_checkpoint()` is what the rest of the scene depends on
+    besides the strategy's state_dict. A module built with `resume=` such a checkpoint (and the
+    strategy's state_dict loaded) continues the scene where it was taken, bit-identically; feed it
+    `SceneFrames(scene, first_index=checkpoint["next_frame"])`.
     """
 
     def __init__(
@@ -90,6 +101,10 @@ class OnlineAdaptationModule(L.LightningModule):
         stream_step_offset: int = 0,
         fast_path: bool | FastPathOptions = True,
         max_consecutive_faults: int = 10,
+        checkpoint_every: int = 0,
+        on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
+        resume: dict | None = None,
+        max_speed_mps: float = 70.0,
     ) -> None:
         super().__init__()
         if update_cycles < 1:
@@ -98,7 +113,16 @@ class OnlineAdaptationModule(L.LightningModule):
             raise ValueError(
                 f"max_consecutive_faults must be at least 1, got {max_consecutive_faults}"
             )
+        if checkpoint_every < 0 or (checkpoint_every and on_checkpoint is None):
+            raise ValueError("checkpoint_every must be >= 0, and > 0 only with on_checkpoint")
+        if resume is not None and resume.get("scene") != scene.name:
+            raise ValueError(
+                f"the checkpoint is of scene {resume.get('scene')!r}, not {scene.name!r}"
+            )
         self.max_consecutive_faults = max_consecutive_faults
+        self.checkpoint_every = checkpoint_every
+        self.on_checkpoint = on_checkpoint
+        self.resume = resume
         self.automatic_optimization = False
         self.strategy = strategy
         self.learners = strategy.learners  # registered here so they follow the module's device
@@ -107,6 +131,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.scene = scene
         self.update_cycles = update_cycles
         self.gate = MinDistanceGate(min_distance_m)
+        self.input_guard = InputGuard(max_speed_mps)
         self.noise_generator = torch.Generator().manual_seed(seed)
         self.stream_step_offset = stream_step_offset
         if not isinstance(fast_path, FastPathOptions):
@@ -131,12 +156,18 @@ class OnlineAdaptationModule(L.LightningModule):
 
     def on_train_start(self) -> None:
         self.gate.reset()
+        self.input_guard.reset()
         self.window.clear()
         self.window_distances_m.clear()
         self.slam.reset()
-        self.strategy.on_scene_start(self.scene)
+        if self.resume is None:
+            self.strategy.on_scene_start(self.scene)
+        else:
+            self.strategy.load_scene_state_dict(self.resume["strategy_scene"])
         odometry = self.strategy.odometry_learner()  # after on_scene_start: weights are reset
         self.slam.set_networks(odometry.depth_net, odometry.pose_net)
+        if self.resume is not None:
+            self._load_scene_checkpoint(self.resume)
         channels_last = self.fast_path.channels_last
         self.learners.to(
             memory_format=torch.channels_last if channels_last else torch.contiguous_format
@@ -148,9 +179,17 @@ class OnlineAdaptationModule(L.LightningModule):
         self.strategy.on_scene_end(self.scene)
 
     def training_step(self, frame: Frame | UnreadableFrame, frame_number: int) -> None:
+        self._process(frame)
+        if self.checkpoint_every and self.frames_total % self.checkpoint_every == 0:
+            self.on_checkpoint(self)
+
+    def _process(self, frame: Frame | UnreadableFrame) -> None:
         self.frames_total += 1
         if isinstance(frame, UnreadableFrame):
             self.unreadable_frames.append(frame.index)
+            return None
+        frame = self.input_guard.admit(frame)
+        if frame is None:
             return None
         distance_m = self.gate.offer(frame)
         if distance_m is None:
@@ -228,6 +267,43 @@ class OnlineAdaptationModule(L.LightningModule):
             T_prev_cur = self._predict_pose(online.target, online.later)
         self._log_frame(metrics, T_prev_cur, online)
         return T_prev_cur
+
+    # --- in-scene checkpoints ------------------------------------------------------------------
+
+    def scene_checkpoint(self) -> dict:
+        """The scene's progress beyond the strategy's state_dict (plain values and tensors)."""
+        return {
+            "scene": self.scene.name,
+            "next_frame": self.frames_total,
+            "frames_used": self.frames_used,
+            "unreadable_frames": list(self.unreadable_frames),
+            "nonfinite_updates": self.nonfinite_updates,
+            "consecutive_faults": self.consecutive_faults,
+            "seconds_adapting": self.seconds_adapting,
+            "window": [frame.to_dict() for frame in self.window],
+            "window_distances_m": list(self.window_distances_m),
+            "gate": self.gate.state_dict(),
+            "input_guard": self.input_guard.state_dict(),
+            "noise_generator": self.noise_generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "strategy_scene": self.strategy.scene_state_dict(),
+            "slam": self.slam.state_dict(),
+        }
+
+    def _load_scene_checkpoint(self, state: dict) -> None:
+        self.frames_total = int(state["next_frame"])
+        self.frames_used = int(state["frames_used"])
+        self.unreadable_frames = [int(i) for i in state["unreadable_frames"]]
+        self.nonfinite_updates = int(state["nonfinite_updates"])
+        self.consecutive_faults = int(state["consecutive_faults"])
+        self.seconds_adapting = float(state["seconds_adapting"])
+        self.window.extend(Frame.from_dict(frame) for frame in state["window"])
+        self.window_distances_m.extend(float(d) for d in state["window_distances_m"])
+        self.gate.load_state_dict(state["gate"])
+        self.input_guard.load_state_dict(state["input_guard"])
+        self.noise_generator.set_state(state["noise_generator"])
+        torch.set_rng_state(state["torch_rng"])
+        self.slam.load_state_dict(state["slam"])
 
     def _count_fault(self, learner_name: str, frames: FrameIndices) -> None:
         self.nonfinite_updates += 1

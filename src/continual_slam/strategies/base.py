@@ -12,6 +12,7 @@ fixed order:
                 prediction = forward pass of learner on batch
                 loss = prediction.terms.total + extra_loss(learner, batch, prediction)
                 backward
+                (a non-finite loss or gradient skips the rest of this cycle)
                 after_backward(learner)            gradients in .grad, before the step
                 learner.optimizer.step()
         after_frame(x_t)                           e.g. add x_t to the replay buffer
@@ -25,6 +26,11 @@ The odometry of frame t is the pose (t-1 -> t) of `odometry_learner()` on x_t: f
 update cycle when it adapts (weights after c - 1 updates on that frame, as the authors do), else
 from a forward pass without gradients. `state_dict` / `load_state_dict` carry everything that
 must survive between scenes and processes (weights, optimisers, buffer, bookkeeping).
+
+In-scene checkpoints add `scene_state_dict()`: whatever the strategy built for the current scene
+beyond `state_dict` (e.g. EWC's running Fisher sums, LwF's teacher). A run resumed inside a scene
+loads `state_dict`, then `load_scene_state_dict(...)` instead of calling on_scene_start again. A
+strategy that keeps per-scene attributes must extend both, or a resumed run would differ.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from __future__ import annotations
 import copy
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import torch
 from torch import Tensor, nn
@@ -174,6 +180,16 @@ class ContinualStrategy(ABC):
         if scene.environment not in self.seen_environments:
             self.seen_environments.append(scene.environment)
         self.scene = None
+
+    def scene_state_dict(self) -> dict:
+        """What on_scene_start built for the current scene (in-scene checkpoints)."""
+        if self.scene is None:
+            raise RuntimeError("scene_state_dict() is only defined inside a scene")
+        return {"scene": asdict(self.scene)}
+
+    def load_scene_state_dict(self, state: dict) -> None:
+        """Resume inside a scene (after load_state_dict), in place of on_scene_start."""
+        self.scene = SceneInfo(**state["scene"])
 
     # --- helpers for subclasses ---------------------------------------------------------------
     def make_learner(

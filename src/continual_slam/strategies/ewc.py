@@ -78,6 +78,18 @@ class EwcStrategy(ContinualStrategy):
                 self.anchor[name] = parameter.detach().clone()
         super().on_scene_end(scene)
 
+    def scene_state_dict(self) -> dict:
+        return {
+            **super().scene_state_dict(),
+            "scene_fisher": {k: v.clone() for k, v in self._scene_fisher.items()},
+            "scene_updates": self._scene_updates,
+        }
+
+    def load_scene_state_dict(self, state: dict) -> None:
+        super().load_scene_state_dict(state)
+        self._scene_fisher = {k: v.clone() for k, v in state["scene_fisher"].items()}
+        self._scene_updates = int(state["scene_updates"])
+
     def extra_state(self) -> dict:
         return {"fisher": dict(self.fisher), "anchor": dict(self.anchor)}
 

@@ -59,6 +59,18 @@ class LwfStrategy(ContinualStrategy):
         self.teacher.eval().requires_grad_(False)
         self._cached = None
 
+    def scene_state_dict(self) -> dict:
+        return {**super().scene_state_dict(), "teacher": self.teacher.state_dict()}
+
+    def load_scene_state_dict(self, state: dict) -> None:
+        super().load_scene_state_dict(state)
+        network = self.learners["network"]
+        depth_net, pose_net = clone_networks(network.depth_net, network.pose_net)
+        self.teacher = nn.ModuleDict({"depth_net": depth_net, "pose_net": pose_net})
+        self.teacher.load_state_dict(state["teacher"], strict=True)
+        self.teacher.eval().requires_grad_(False)
+        self._cached = None
+
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         if self.teacher is None:
             raise RuntimeError("LwfStrategy.extra_loss runs inside a scene (after on_scene_start)")

@@ -1,0 +1,98 @@
+"""In-scene checkpoints: a scene resumed from a checkpoint ends bit-identical."""
+
+import io
+
+import pytest
+import torch
+from tests.testing.engine import make_strategy, run_scene, tiny_scene
+
+from continual_slam.slam import OdometryBackend
+
+NUM_FRAMES = 9
+
+
+class Killed(Exception):
+    """Stands in for the process dying right after a checkpoint was written."""
+
+
+def _round_trip(value):
+    """Through torch.save / torch.load(weights_only=True), as the state folder does."""
+    buffer = io.BytesIO()
+    torch.save(value, buffer)
+    buffer.seek(0)
+    return torch.load(buffer, weights_only=True)
+
+
+def _assert_same(first, second, path="state"):
+    if isinstance(first, dict):
+        assert set(first) == set(second), path
+        for key in first:
+            _assert_same(first[key], second[key], f"{path}.{key}")
+    elif isinstance(first, list | tuple):
+        assert len(first) == len(second), path
+        for i, (a, b) in enumerate(zip(first, second, strict=True)):
+            _assert_same(a, b, f"{path}[{i}]")
+    elif isinstance(first, torch.Tensor):
+        assert torch.equal(first, second), path
+    else:
+        assert first == second, path
+
+
+def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, slam=None):
+    """Run the scene with a checkpoint every 2 frames, appended to `saved` (round-tripped)."""
+    strategy = make_strategy(name, seed=3)
+    resume = None
+    if resume_from is not None:
+        strategy_state, resume = resume_from
+        strategy.load_state_dict(strategy_state)
+
+    def on_checkpoint(module) -> None:
+        saved.append(_round_trip((strategy.state_dict(), module.scene_checkpoint())))
+        if module.frames_total == kill_at:
+            raise Killed
+
+    module = run_scene(
+        strategy,
+        tiny_scene(num_frames=NUM_FRAMES),
+        update_cycles=2,
+        min_distance_m=1.0,
+        checkpoint_every=2,
+        on_checkpoint=on_checkpoint,
+        resume=resume,
+        slam=slam,
+    )
+    return strategy, module
+
+
+@pytest.mark.parametrize("name", ["dual", "ewc"])
+@pytest.mark.parametrize("kill_at", [2, 6])
+def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(name, kill_at):
+    reference, reference_module = _deploy(name, saved=[])
+    saved: list = []
+    with pytest.raises(Killed):
+        _deploy(name, saved, kill_at=kill_at)
+    assert saved[-1][1]["next_frame"] == kill_at
+    resumed, resumed_module = _deploy(name, saved=[], resume_from=saved[-1])
+    _assert_same(reference.state_dict(), resumed.state_dict())
+    reference_frames, reference_poses = reference_module.slam.trajectory()
+    resumed_frames, resumed_poses = resumed_module.slam.trajectory()
+    assert list(resumed_frames) == list(reference_frames)
+    assert (resumed_poses == reference_poses).all()
+    assert resumed_module.frames_total == NUM_FRAMES
+    assert resumed_module.frames_used == reference_module.frames_used
+    assert resumed_module.frames_used < NUM_FRAMES  # the gate skipped some: its state mattered
+
+
+def test_a_checkpoint_of_another_scene_is_refused():
+    saved: list = []
+    with pytest.raises(Killed):
+        _deploy("expert", saved, kill_at=4)
+    strategy_state, module_state = saved[-1]
+    module_state["scene"] = "another_scene"
+    with pytest.raises(ValueError, match="another_scene"):
+        _deploy("expert", saved=[], resume_from=(strategy_state, module_state))
+
+
+def test_checkpoints_need_a_callback():
+    with pytest.raises(ValueError, match="on_checkpoint"):
+        run_scene(make_strategy("expert"), tiny_scene(), checkpoint_every=2, slam=OdometryBackend())
