@@ -93,3 +93,12 @@ def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override
     with pytest.raises(ValueError, match=message):
         run_adaptation(cfg, tmp_path)
     assert not (tmp_path / "scenes").exists()
+
+
+def test_an_unregistered_scene_class_is_refused_naming_the_datasets(tmp_path: Path):
+    cfg = _config(TWO_SCENES + ["strategy=fixed"])
+    with open_dict(cfg):
+        cfg.stream.scenes[1]._target_ = "collections.OrderedDict"
+    with pytest.raises(ValueError, match=r"stream.scenes\[1\].*not a registered dataset.*kitti"):
+        run_adaptation(cfg, tmp_path)
+    assert not (tmp_path / "scenes").exists()

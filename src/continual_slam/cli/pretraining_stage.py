@@ -94,7 +94,15 @@ def pretraining_digest(cfg: DictConfig) -> str:
         "pretraining": {
             k: v
             for k, v in OmegaConf.to_container(cfg.pretraining, resolve=True).items()
-            if k in ("steps", "batch_size", "min_distance_m", "optimizer", "lr_scheduler")
+            if k
+            in (
+                "steps",
+                "batch_size",
+                "min_distance_m",
+                "optimizer",
+                "lr_scheduler",
+                "automask_warmup_steps",
+            )
         },
     }
     text = json.dumps(determining, sort_keys=True, default=str)
@@ -138,6 +146,7 @@ def pretrain_weights(
         else None,
         lr_scheduler_interval="step",
         log_images_every_n_steps=int(cfg.pretraining.log_images_every_n_steps),
+        automask_warmup_steps=int(cfg.pretraining.get("automask_warmup_steps") or 0),
     )
     loader = DataLoader(
         triplets,

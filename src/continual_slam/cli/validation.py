@@ -8,8 +8,8 @@ from omegaconf import DictConfig
 from continual_slam.registry import REGISTRIES
 
 
-def _check_registered(cfg: DictConfig, group: str, kind: str, singular: str) -> None:
-    node = cfg.get(group)
+def _check_registered(node, group: str, kind: str, singular: str) -> None:
+    """`node._target_` must be a class registered under `kind`; `group` names the node."""
     if node is None or "_target_" not in node:
         return
     registry = REGISTRIES[kind]
@@ -61,9 +61,12 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
                 "pretraining.steps and pretraining.batch_size must be at least 1, got "
                 f"{pretraining.steps} and {pretraining.batch_size} (pretraining.run=never skips it)"
             )
-    _check_registered(cfg, "strategy", "strategies", "strategy")
-    _check_registered(cfg, "buffer", "buffers", "replay buffer")
-    _check_registered(cfg, "slam", "slam", "SLAM backend")
+    _check_registered(cfg.get("strategy"), "strategy", "strategies", "strategy")
+    _check_registered(cfg.get("buffer"), "buffer", "buffers", "replay buffer")
+    _check_registered(cfg.get("slam"), "slam", "slam", "SLAM backend")
+    for key in ("pretraining_scenes", "scenes"):
+        for position, scene in enumerate(cfg.stream.get(key) or []):
+            _check_registered(scene, f"stream.{key}[{position}]", "datasets", "dataset")
     buffer = cfg.get("buffer")
     strategy_cls = get_class(str(cfg.strategy._target_))
     if getattr(strategy_cls, "uses_replay", False) and buffer is not None:

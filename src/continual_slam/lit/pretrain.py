@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterable
 
 import lightning as L
@@ -24,6 +25,11 @@ class PretrainModule(L.LightningModule):
     optimizer / lr_scheduler are factories (Hydra `_partial_: true`); the paper uses
     Adam(1e-4, betas 0.9/0.999) with a step decay to 1e-5 after 15 epochs (scheduler stepped per
     epoch; lr_scheduler_interval="step" steps it per batch, for short schedules counted in steps).
+
+    automask_warmup_steps: the first steps train without the auto-mask. From random weights the
+    auto-mask can hide almost every pixel (the identity beats any random warp), and the networks
+    then escape to infinite depth with an arbitrary pose; measured on the synthetic world (see
+    conf/train.yaml, pretraining.automask_warmup_steps).
     """
 
     def __init__(
@@ -36,11 +42,17 @@ class PretrainModule(L.LightningModule):
         log_images_every_n_steps: int = 100,
         num_logged_images: int = 2,
         lr_scheduler_interval: str = "epoch",
+        automask_warmup_steps: int = 0,
     ) -> None:
         super().__init__()
+        if automask_warmup_steps < 0:
+            raise ValueError(f"automask_warmup_steps must be >= 0, got {automask_warmup_steps}")
         self.depth_net = depth_net
         self.pose_net = pose_net
         self.loss = loss
+        self.automask_warmup_steps = automask_warmup_steps
+        self.warmup_loss = copy.copy(loss)
+        self.warmup_loss.automask = False
         self.optimizer_factory = optimizer
         self.lr_scheduler_factory = lr_scheduler
         self.log_images_every_n_steps = log_images_every_n_steps
@@ -52,7 +64,9 @@ class PretrainModule(L.LightningModule):
         self.lr_scheduler_interval = lr_scheduler_interval
 
     def _shared_step(self, batch: Triplet, stage: str) -> torch.Tensor:
-        prediction = forward_triplet(self.depth_net, self.pose_net, self.loss, batch)
+        warming_up = stage == "pretrain" and self.global_step < self.automask_warmup_steps
+        loss = self.warmup_loss if warming_up else self.loss
+        prediction = forward_triplet(self.depth_net, self.pose_net, loss, batch)
         terms = prediction.terms
         on_step = stage == "pretrain"
         metrics = {
