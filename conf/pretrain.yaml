@@ -32,6 +32,8 @@ lr_scheduler:               # 1e-4 -> 1e-5 after 15 epochs
   gamma: 0.1
 
 log_images_every_n_steps: 100
+automask_warmup_steps: 300  # the first steps without the auto-mask (from random weights it can
+                            # hide almost every pixel; see pretraining.* in train.yaml)
 
 trainer:
   max_epochs: 25

@@ -11,6 +11,9 @@
 # Real data: point protocol.scenes.* at KITTI / RobotCar dataset configs (paper: k1, k2 = KITTI
 # 09, 10; r1, r2 = RobotCar 2015-08-12-15-04-18 frames 750-4750 and 22100-26100, every second
 # frame) and use the devkit's lengths: protocol.segment_lengths_m=[100,200,300,400,500,600,700,800]
+pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
+  steps: 1000               # weights it otherwise hides almost every pixel and the networks
+  automask_warmup_steps: 300  # escape to infinite depth with a constant pose)
 stream:
   num_frames: 100            # 35-45 m per scene
   height: 48

@@ -79,3 +79,29 @@ def test_pretraining_logs_losses_lr_and_images_to_csv_and_lowers_the_loss(tmp_pa
     assert torch.load(weights, map_location="cpu", weights_only=True)["format"] == (
         "continual_slam.weights"
     )
+
+
+def test_the_first_steps_train_without_the_automask(tmp_path: Path):
+    cfg = compose_config(
+        "pretrain",
+        [
+            "experiment=smoke",
+            "logger=csv",
+            "data.batch_size=6",
+            "trainer.max_epochs=2",
+            "log_images_every_n_steps=0",
+            "automask_warmup_steps=2",
+            "dataset.num_frames=8",
+            f"logger.csv.save_dir={tmp_path}",
+        ],
+    )
+    with open_dict(cfg):
+        cfg.trainer.enable_progress_bar = False
+    run_pretraining(cfg, tmp_path)
+    rows = list(csv.DictReader(next(tmp_path.glob("csv/version_*/metrics.csv")).open()))
+    fractions = [
+        float(r["pretrain/automask_fraction"]) for r in rows if r.get("pretrain/automask_fraction")
+    ]
+    assert len(fractions) == 4
+    # the fraction of pixels the loss keeps: all of them without the auto-mask
+    assert fractions[:2] == [1.0, 1.0] and max(fractions[2:]) < 1.0, fractions
