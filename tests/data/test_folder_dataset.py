@@ -1,47 +1,14 @@
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
 import torch
 from hydra.utils import instantiate
 from tests.testing.configs import compose_config
+from tests.testing.folder_scene import CX, CY, FX, FY, HEIGHT, WIDTH, write_folder
 
 from continual_slam.data.files import CorruptImageError, DatasetFormatError
 from continual_slam.data.folder import FolderScene
 from continual_slam.registry import DATASETS
-
-FX, FY, CX, CY = 40.0, 42.0, 15.0, 9.5
-HEIGHT, WIDTH = 20, 32
-INTRINSICS = f"fx: {FX}\nfy: {FY}\ncx: {CX}\ncy: {CY}\nwidth: {WIDTH}\nheight: {HEIGHT}\n"
-SPEED_CSV = "timestamp_s,speed_mps\n0.0,0.0\n0.25,1.0\n0.5,3.0\n"
-
-
-def write_folder(
-    root: Path,
-    count: int = 4,
-    intrinsics: str | None = INTRINSICS,
-    times: str | None = None,
-    speed: str | None = SPEED_CSV,
-    poses: str | None = None,
-) -> Path:
-    """A scene folder in the documented layout; frame i is a ramp offset by 10 i, the times
-    0, 0.1, 0.2, ... s; a stray text file sits among the images."""
-    (root / "images").mkdir(parents=True)
-    for i in range(count):
-        ramp = (np.arange(WIDTH)[None].repeat(HEIGHT, 0) * 5 + 10 * i) % 256
-        cv2.imwrite(str(root / "images" / f"cam_{i:04d}.png"), ramp.astype(np.uint8))
-    (root / "images" / "notes.txt").write_text("not an image")
-    if intrinsics is not None:
-        (root / "intrinsics.yaml").write_text(intrinsics)
-    if times is None:
-        times = "".join(f"{0.1 * i:.3f}\n" for i in range(count))
-    (root / "times.txt").write_text(times)
-    if speed is not None:
-        (root / "speed.csv").write_text(speed)
-    if poses is not None:
-        (root / "poses.txt").write_text(poses)
-    return root
 
 
 def test_reads_frames_in_name_order_with_times_and_interpolated_speeds(tmp_path):

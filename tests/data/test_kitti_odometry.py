@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 import torch
-from tests.data.kitti_support import CX, CY, FX, FY, HEIGHT, WIDTH, projection, write_sequence
+from tests.testing.kitti import CX, CY, FX, FY, HEIGHT, WIDTH, projection, write_sequence
 
 from continual_slam.data.kitti_odometry import DatasetFormatError, KittiOdometrySequence
 from continual_slam.registry import DATASETS

@@ -2,7 +2,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.data.kitti_support import write_sequence
+from tests.testing.kitti import write_sequence
 
 from continual_slam.data.files import DatasetFormatError
 from continual_slam.data.kitti_odometry import KittiOdometrySequence

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import cv2
@@ -34,9 +34,11 @@ def write_snippet(
     split: str = "train",
     camera_frame: int | None = None,
     first_ns: int = FIRST_NS,
+    image_bgr: Callable[[int], np.ndarray] = native_image_bgr,
 ) -> list[str]:
-    """Images, vehicle JSONs, timestamps and one camera JSON (default: the snippet's 20th frame,
-    or its last when shorter); returns the frames' stems CITY_SEQ_FRAME."""
+    """Images (image_bgr of the frame number), vehicle JSONs, timestamps and one camera JSON
+    (default: the snippet's 20th frame, or its last when shorter); returns the frames' stems
+    CITY_SEQ_FRAME."""
     folders = {
         kind: root / kind / split / city
         for kind in ("leftImg8bit_sequence", "vehicle_sequence", "timestamp_sequence", "camera")
@@ -46,7 +48,7 @@ def write_snippet(
     stems = [f"{city}_{sequence}_{n:06d}" for n in frame_numbers]
     for i, (number, stem) in enumerate(zip(frame_numbers, stems, strict=True)):
         image_path = folders["leftImg8bit_sequence"] / f"{stem}_leftImg8bit.png"
-        cv2.imwrite(str(image_path), native_image_bgr(number))
+        cv2.imwrite(str(image_path), image_bgr(number))
         vehicle = {
             "gpsHeading": 180.0,
             "gpsLatitude": 50.78,
