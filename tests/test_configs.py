@@ -47,9 +47,15 @@ def test_every_option_composes_with_train(group, option):
     assert cfg.task == "adapt"
 
 
+#: experiments that choose a deployment-only group (slam), which pretrain.yaml does not have
+DEPLOYMENT_ONLY_EXPERIMENTS = {"loop"}
+
+
 @pytest.mark.parametrize("group", ["dataset", "model", "loss", "trainer", "logger", "experiment"])
 def test_pretrain_composes_with_every_option(group):
     for option in config_options(group):
+        if group == "experiment" and option in DEPLOYMENT_ONLY_EXPERIMENTS:
+            continue
         cfg = compose_config("pretrain", [f"{group}={option}"])
         assert cfg.task == "pretrain"
 

@@ -1,0 +1,76 @@
+# @package _global_
+# The paper's real experiment (Tables 3-6, Fig. 5 and 6) on the datasets on your disk:
+#   python train.py experiment=protocol_real data_roots.kitti=/data/kitti_odometry \
+#       data_roots.kitti_raw=/data/kitti_raw data_roots.robotcar=/data/robotcar \
+#       data_roots.cityscapes=/data/cityscapes [model.weights.path=W.pt]
+# c = Cityscapes sequences (pre-training; or give model.weights.path and the Cityscapes
+# triplets only seed the replay buffer), k1, k2 = KITTI 09, 10 (speed from the raw OXTS; use
+# protocol.scenes.k1.speed_source=poses without KITTI raw), r1, r2 = RobotCar
+# 2015-08-12-15-04-18 (the paper's frames 750-4750 and 22100-26100 of the authors' copy, every
+# second frame; see conf/dataset/robotcar.yaml for the numbering). 192x640 as in the paper; the
+# devkit's segment lengths. At ~2-10 s per frame on a CPU this takes days: use a GPU
+# (trainer=gpu). A stopped protocol resumes with hydra.run.dir=<its folder>.
+data_roots:
+  kitti: ???
+  kitti_raw: null
+  robotcar: ???
+  cityscapes: ???
+pretraining:
+  steps: 20000              # the paper pre-trains for 25 epochs on Cityscapes
+  batch_size: 8
+  automask_warmup_steps: 1000
+stream:
+  height: 192
+  width: 640
+  pretraining_scenes:
+    - _target_: continual_slam.data.cityscapes.CityscapesSequences
+      root: ${data_roots.cityscapes}
+      split: train
+      height: ${stream.height}
+      width: ${stream.width}
+      resize_policy: crop
+      crop_bottom_fraction: 0.25
+      environment: cityscapes
+protocol:
+  pretraining: c
+  scenes:
+    k1: &kitti
+      _target_: continual_slam.data.kitti_odometry.KittiOdometrySequence
+      root: ${data_roots.kitti}
+      sequence: "09"
+      height: ${stream.height}
+      width: ${stream.width}
+      speed_source: oxts
+      raw_root: ${data_roots.kitti_raw}
+      environment: kitti
+    k2:
+      <<: *kitti
+      sequence: "10"
+    r1: &robotcar
+      _target_: continual_slam.data.robotcar.RobotCarScene
+      root: ${data_roots.robotcar}
+      traversal: "2015-08-12-15-04-18"
+      first_frame: 1862
+      last_frame: 5860
+      stride: 2
+      height: ${stream.height}
+      width: ${stream.width}
+      resize_policy: crop
+      undistort: true
+      rtk_path: "rtk/{traversal}/rtk.csv"
+      environment: robotcar
+    r2:
+      <<: *robotcar
+      first_frame: 23212
+      last_frame: 27210
+  adaptation_scenes: [k1, r1]
+  retention_sequence: [k1, r1, k2, r2]
+  strategies: [dual, expert, general, fixed]
+  segment_lengths_m: [100, 200, 300, 400, 500, 600, 700, 800]
+  retention_figure:
+    stream: [k1, r1, k2]
+    frames: 150             # the paper's Fig. 6
+  ablation:
+    strategy: dual
+    update_cycles: [1, 2, 3, 4, 5, 6]
+    streams: [[k1], [k2]]
