@@ -86,6 +86,9 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
         ("adaptation.min_distance_m=-1", "min_distance_m must be non-negative"),
         ("buffer.capacity=0", "buffer.capacity is 0"),
         ("strategy._target_=builtins.dict", "not a registered strategy"),
+        ("adaptation.checkpoint_every_frames=-1", "checkpoint_every_frames must be >= 0"),
+        ("adaptation.max_speed_mps=0", "max_speed_mps must be positive"),
+        ("adaptation.max_consecutive_faults=0", "max_consecutive_faults must be at least 1"),
     ],
 )
 def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override, message):

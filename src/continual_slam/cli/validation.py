@@ -44,6 +44,11 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
             "adaptation.max_consecutive_faults must be at least 1, got "
             f"{adaptation.max_consecutive_faults}"
         )
+    if int(adaptation.get("checkpoint_every_frames") or 0) < 0:
+        raise ValueError(
+            "adaptation.checkpoint_every_frames must be >= 0 (0: no in-scene checkpoints), got "
+            f"{adaptation.checkpoint_every_frames}"
+        )
     if not float(adaptation.get("max_speed_mps", 70.0)) > 0:
         raise ValueError(
             f"adaptation.max_speed_mps must be positive, got {adaptation.max_speed_mps}"
