@@ -284,7 +284,7 @@ def test_an_image_of_another_size_is_a_corrupt_frame(tmp_path: Path):
     stems = write_snippet(tmp_path)
     path = tmp_path / f"leftImg8bit_sequence/train/aachen/{stems[4]}_leftImg8bit.png"
     cv2.imwrite(str(path), native_image_bgr(4)[:16])
-    with pytest.raises(CorruptImageError, match="the snippet's images are 64x32"):
+    with pytest.raises(CorruptImageError, match="the scene's images are 64x32"):
         _snippet(tmp_path)[4]
 
 

@@ -67,7 +67,7 @@ def test_corrupt_images_raise_from_getitem(tmp_path):
     assert scene[0].image.shape == (3, HEIGHT, WIDTH)
     with pytest.raises(CorruptImageError, match="cannot decode image .*cam_0001.png"):
         scene[1]
-    with pytest.raises(CorruptImageError, match="cam_0002.png is 33x20, the scene's first"):
+    with pytest.raises(CorruptImageError, match="cam_0002.png is 33x20, the scene's images are"):
         scene[2]
 
 

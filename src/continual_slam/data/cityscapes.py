@@ -33,11 +33,11 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import Tensor
-from torch.utils.data import Dataset
 
-from continual_slam.data.files import CorruptImageError, DatasetFormatError, read_rgb_image
+from continual_slam.data.files import DatasetFormatError, read_rgb_image
 from continual_slam.data.masks import box_file_to_valid_mask
 from continual_slam.data.resize import ImageFit
+from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
 
@@ -191,7 +191,7 @@ def read_png_size(path: Path) -> tuple[int, int] | None:
 
 
 @DATASETS.register("cityscapes")
-class CityscapesSnippet(Dataset):
+class CityscapesSnippet(SceneDataset):
     """One Cityscapes snippet; items are Frames in frame order.
 
     root: the folder holding leftImg8bit_sequence/, vehicle_sequence/, timestamp_sequence/ and
@@ -337,29 +337,12 @@ class CityscapesSnippet(Dataset):
         return len(self.frame_numbers)
 
     def __getitem__(self, index: int) -> Frame:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"frame {index} outside the snippet's {len(self)} frames")
-        index = index % len(self)
+        index = self.position(index)
         path = self.image_paths[index]
-        image = read_rgb_image(path)
-        if image.shape[:2] != tuple(self.native_size):
-            raise CorruptImageError(
-                f"{path} is {image.shape[1]}x{image.shape[0]}, the snippet's images are "
-                f"{self.native_size[1]}x{self.native_size[0]}"
-            )
-        image = self.fit.image(image[: self.kept_rows])
-        return Frame(
-            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
-            K=self.K.clone(),
-            timestamp_s=float(self.times_s[index]),
-            speed_mps=float(self.speeds_mps[index]),
-            index=index,
-            valid_mask=self._valid_mask(path),
+        image = read_rgb_image(path, tuple(self.native_size))
+        return self.make_frame(
+            index, self.fit.image(image[: self.kept_rows]), self._valid_mask(path)
         )
-
-    def __iter__(self):
-        for index in range(len(self)):
-            yield self[index]
 
 
 # --- many snippets -------------------------------------------------------------------------------

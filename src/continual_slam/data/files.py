@@ -76,6 +76,20 @@ def read_raw_image(path: Path) -> np.ndarray:
     return image
 
 
-def read_rgb_image(path: Path) -> np.ndarray:
-    """(H, W, 3) float32 RGB in [0, 1]; grayscale is replicated to three channels."""
-    return to_rgb_float(read_raw_image(path))
+def read_rgb_image(path: Path, expected_size: tuple[int, int] | None = None) -> np.ndarray:
+    """(H, W, 3) float32 RGB in [0, 1]; grayscale is replicated to three channels.
+
+    With expected_size (height, width), an image of another size is a CorruptImageError (a
+    scene's images share one size)."""
+    image = to_rgb_float(read_raw_image(path))
+    check_image_size(image, expected_size, path)
+    return image
+
+
+def check_image_size(image: np.ndarray, expected_size: tuple[int, int] | None, path: Path) -> None:
+    """CorruptImageError naming `path` when the (H, W, ...) image is not `expected_size`."""
+    if expected_size is not None and tuple(image.shape[:2]) != tuple(expected_size):
+        raise CorruptImageError(
+            f"{path} is {image.shape[1]}x{image.shape[0]}, the scene's images are "
+            f"{expected_size[1]}x{expected_size[0]}"
+        )

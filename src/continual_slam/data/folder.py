@@ -23,7 +23,6 @@ import torch
 import yaml
 
 from continual_slam.data.files import (
-    CorruptImageError,
     DatasetFormatError,
     check_increasing,
     read_number_rows,
@@ -31,6 +30,7 @@ from continual_slam.data.files import (
 )
 from continual_slam.data.frame_range import select_frames
 from continual_slam.data.resize import ImageFit
+from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
 
@@ -117,7 +117,7 @@ def _exactly_one(file_key: str, file: str | None, constant_key: str, constant) -
 
 
 @DATASETS.register("folder")
-class FolderScene:
+class FolderScene(SceneDataset):
     """One scene from a folder of images; items are Frames in file-name order.
 
     root: the scene folder; images, intrinsics, times, speed, poses: paths relative to root
@@ -235,21 +235,6 @@ class FolderScene:
         return len(self.image_paths)
 
     def __getitem__(self, index: int) -> Frame:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"frame {index} outside the scene's {len(self)} frames")
-        index = index % len(self)
-        path = self.image_paths[index]
-        image = read_rgb_image(path)
-        if image.shape[:2] != self.native_size:
-            raise CorruptImageError(
-                f"{path} is {image.shape[1]}x{image.shape[0]}, the scene's first image "
-                f"{self.native_size[1]}x{self.native_size[0]}"
-            )
-        image = self.fit.image(image)
-        return Frame(
-            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
-            K=self.K.clone(),
-            timestamp_s=float(self.times_s[index]),
-            speed_mps=float(self.speeds_mps[index]),
-            index=index,
-        )
+        index = self.position(index)
+        image = read_rgb_image(self.image_paths[index], tuple(self.native_size))
+        return self.make_frame(index, self.fit.image(image))

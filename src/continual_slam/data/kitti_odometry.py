@@ -23,10 +23,8 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import Tensor
-from torch.utils.data import Dataset
 
 from continual_slam.data.files import (
-    CorruptImageError,
     DatasetFormatError,
     check_increasing,
     read_number_rows,
@@ -35,6 +33,7 @@ from continual_slam.data.files import (
 from continual_slam.data.frame_range import select_frames
 from continual_slam.data.kitti_raw import oxts_speeds_mps, raw_drive
 from continual_slam.data.resize import ImageFit
+from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
 
@@ -78,7 +77,7 @@ def speeds_from_poses(T_world_cam: np.ndarray, times_s: np.ndarray) -> np.ndarra
 
 
 @DATASETS.register("kitti")
-class KittiOdometrySequence(Dataset):
+class KittiOdometrySequence(SceneDataset):
     """One sequence in the KITTI odometry layout; items are Frames in frame order.
 
     root: the folder holding sequences/ and poses/; sequence: "06" (ints are zero-padded);
@@ -262,27 +261,9 @@ class KittiOdometrySequence(Dataset):
         return len(self.image_paths)
 
     def __getitem__(self, index: int) -> Frame:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"frame {index} outside the sequence's {len(self)} frames")
-        index = index % len(self)
-        image = read_rgb_image(self.image_paths[index])
-        if image.shape[:2] != tuple(self.native_size):
-            raise CorruptImageError(
-                f"{self.image_paths[index]} is {image.shape[1]}x{image.shape[0]}, the sequence's "
-                f"first image {self.native_size[1]}x{self.native_size[0]}"
-            )
-        image = self.fit.image(image)
-        return Frame(
-            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
-            K=self.K.clone(),
-            timestamp_s=float(self.times_s[index]),
-            speed_mps=float(self.speeds_mps[index]),
-            index=index,
-        )
-
-    def __iter__(self):
-        for index in range(len(self)):
-            yield self[index]
+        index = self.position(index)
+        image = read_rgb_image(self.image_paths[index], tuple(self.native_size))
+        return self.make_frame(index, self.fit.image(image))
 
     @property
     def has_depth(self) -> bool:

@@ -34,7 +34,6 @@ import cv2
 import numpy as np
 import torch
 from scipy.spatial.transform import Rotation, Slerp
-from torch.utils.data import Dataset
 
 from continual_slam.data.files import (
     CorruptImageError,
@@ -46,6 +45,7 @@ from continual_slam.data.files import (
 )
 from continual_slam.data.frame_range import select_frames
 from continual_slam.data.resize import ImageFit
+from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
 
@@ -260,7 +260,7 @@ def camera_poses(
 
 
 @DATASETS.register("robotcar")
-class RobotCarScene(Dataset):
+class RobotCarScene(SceneDataset):
     """Frames of one RobotCar traversal's centre camera, debayered, optionally undistorted.
 
     root: the folder holding <traversal>/, models/ and extrinsics/; traversal: e.g.
@@ -417,9 +417,7 @@ class RobotCarScene(Dataset):
         return len(self.image_paths)
 
     def __getitem__(self, index: int) -> Frame:
-        if not -len(self) <= index < len(self):
-            raise IndexError(f"frame {index} outside the scene's {len(self)} frames")
-        index = index % len(self)
+        index = self.position(index)
         path = self.image_paths[index]
         mosaic = read_raw_image(path)
         self._check_mosaic(mosaic, path, self.mosaic_size)
@@ -427,14 +425,4 @@ class RobotCarScene(Dataset):
         if self.source_xy is not None:
             image = remap_with_lut(image, *self.source_xy)
         image = self.fit.image(image[: self.mosaic_size[0] - self.crop_bottom_px])
-        return Frame(
-            image=torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).clamp(0, 1),
-            K=self.K.clone(),
-            timestamp_s=float(self.times_s[index]),
-            speed_mps=float(self.speeds_mps[index]),
-            index=index,
-        )
-
-    def __iter__(self):
-        for index in range(len(self)):
-            yield self[index]
+        return self.make_frame(index, image)
