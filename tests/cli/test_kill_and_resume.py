@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-import torch
+from tests.testing.state import assert_same_state
 
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, load_run_state
 
@@ -96,21 +96,6 @@ def _finish(repo_root: Path, run_dir: Path) -> str:
     return result.stdout + result.stderr
 
 
-def _assert_same(first, second, path="state"):
-    if isinstance(first, dict):
-        assert set(first) == set(second), path
-        for key in first:
-            _assert_same(first[key], second[key], f"{path}.{key}")
-    elif isinstance(first, list | tuple):
-        assert len(first) == len(second), path
-        for i, (a, b) in enumerate(zip(first, second, strict=True)):
-            _assert_same(a, b, f"{path}[{i}]")
-    elif isinstance(first, torch.Tensor):
-        assert torch.equal(first, second), path
-    else:
-        assert first == second, path
-
-
 def test_a_run_killed_inside_and_between_scenes_resumes_to_the_same_end(repo_root, tmp_path):
     reference = tmp_path / "reference"
     _finish(repo_root, reference)
@@ -129,7 +114,7 @@ def test_a_run_killed_inside_and_between_scenes_resumes_to_the_same_end(repo_roo
     reference_state, reference_progress = load_run_state(reference / "state")
     killed_state, killed_progress = load_run_state(killed / "state")
     assert killed_progress == reference_progress
-    _assert_same(reference_state, killed_state)
+    assert_same_state(reference_state, killed_state)
     assert not (killed / "state" / SCENE_CHECKPOINT_FILE).exists()
     for scene in ("00_env0_toy_00", "01_env1_toy_01"):
         for name in ("trajectory.txt", "frame_indices.txt"):

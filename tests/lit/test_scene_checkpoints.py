@@ -5,6 +5,7 @@ import io
 import pytest
 import torch
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
+from tests.testing.state import assert_same_state
 
 from continual_slam.slam import OdometryBackend
 
@@ -21,21 +22,6 @@ def _round_trip(value):
     torch.save(value, buffer)
     buffer.seek(0)
     return torch.load(buffer, weights_only=True)
-
-
-def _assert_same(first, second, path="state"):
-    if isinstance(first, dict):
-        assert set(first) == set(second), path
-        for key in first:
-            _assert_same(first[key], second[key], f"{path}.{key}")
-    elif isinstance(first, list | tuple):
-        assert len(first) == len(second), path
-        for i, (a, b) in enumerate(zip(first, second, strict=True)):
-            _assert_same(a, b, f"{path}[{i}]")
-    elif isinstance(first, torch.Tensor):
-        assert torch.equal(first, second), path
-    else:
-        assert first == second, path
 
 
 def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, slam=None):
@@ -73,7 +59,7 @@ def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(name, kill_at):
         _deploy(name, saved, kill_at=kill_at)
     assert saved[-1][1]["next_frame"] == kill_at
     resumed, resumed_module = _deploy(name, saved=[], resume_from=saved[-1])
-    _assert_same(reference.state_dict(), resumed.state_dict())
+    assert_same_state(reference.state_dict(), resumed.state_dict())
     reference_frames, reference_poses = reference_module.slam.trajectory()
     resumed_frames, resumed_poses = resumed_module.slam.trajectory()
     assert list(resumed_frames) == list(reference_frames)
