@@ -21,6 +21,8 @@ adaptation:
   min_distance_m: 0.2       # skip frames until the robot drove this far
   freeze_encoders: true
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
+  loss_scales: null         # approximation, e.g. [0]: the online loss on these scales only (null:
+                            # all loss.num_scales, as the paper); README "Performance" measures it
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
   checkpoint_every_frames: 0  # in-scene checkpoint after every N incoming frames (0: only after
                             # each scene); a killed run resumes there, ending bit-identical on CPU
@@ -28,6 +30,13 @@ adaptation:
                             # valid one and counted (continual_slam.lit.input_guard)
   max_consecutive_faults: 10  # updates in a row with a non-finite loss or gradient (each one is
                             # skipped and counted) before the scene stops with an error
+  mmap_threshold_bytes: 1048576  # glibc: tensors of 1 MiB and more mmap'ed, so freed ones leave
+                            # the resident set (null: glibc's own, which creeps; allocator.py)
+  release_heap_after_scene: true  # give free heap pages back (malloc_trim) after each scene
+  asynchronous:             # CoVIO-style: poses at once from the current weights, updates in a
+    enabled: false          # worker thread behind the camera (continual_slam.lit.asynchronous)
+    max_lag_frames: 10      # a pose waits for the updates when its weights are older than this
+    realtime: true          # feed frames at their timestamps' pace, as a live camera does
   optimizer:
     _target_: torch.optim.Adam
     _partial_: true

@@ -1,12 +1,15 @@
 """Time the real online step (the path `python train.py` runs) on synthetic toy frames.
 
     python scripts/benchmark.py --strategy dual --height 192 --width 640 --cycles 5 --replay 1 \
-        --frames 7 --warmup 2 --json [--compare-naive] [--ladder] [--device cuda]
+        --frames 7 --warmup 2 --json [--compare-naive] [--ladder] [--device cuda] \
+        [--asynchronous --max-lag-frames 10 [--no-realtime]]
 
 Prints seconds_per_frame (median over the timed frames after the warm-up), min, max and
 peak_rss_mb; --compare-naive adds the naive step (everything recomputed in every cycle) run
 first in the same process, speedup_vs_naive, max_abs_pose_diff and max_abs_loss_diff; --ladder
-adds the fast-path candidates switched on one after the other. The logic lives in
+adds the fast-path candidates switched on one after the other; --asynchronous runs the fast path
+in the asynchronous mode (poses at once, updates behind; the toy camera runs at 10 Hz) and adds
+its pose latency, lag and adapted frames. The logic lives in
 `continual_slam.benchmarking`.
 """
 
@@ -21,6 +24,7 @@ from pathlib import Path
 import torch
 
 from continual_slam.benchmarking import benchmark, compose_benchmark_config, parse_fast_path
+from continual_slam.lit.asynchronous import AsyncOptions
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
@@ -44,6 +48,11 @@ def main() -> None:
     parser.add_argument("--compare-naive", action="store_true")
     parser.add_argument("--ladder", action="store_true", help="time each candidate in turn")
     parser.add_argument("--repeats", type=int, default=1, help="interleaved runs of each path")
+    parser.add_argument("--asynchronous", action="store_true", help="updates behind the poses")
+    parser.add_argument("--max-lag-frames", type=int, default=10, help="asynchronous lag bound")
+    parser.add_argument(
+        "--no-realtime", action="store_true", help="asynchronous: frames as fast as read"
+    )
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides of conf/train.yaml")
     args = parser.parse_args()
@@ -66,6 +75,9 @@ def main() -> None:
         compare_naive=args.compare_naive,
         ladder=args.ladder,
         repeats=args.repeats,
+        asynchronous=AsyncOptions(args.max_lag_frames, not args.no_realtime)
+        if args.asynchronous
+        else None,
     )
     print(json.dumps(report, indent=None if args.json else 2))
 

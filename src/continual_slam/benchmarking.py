@@ -27,10 +27,11 @@ from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, open_dict
 from torch.utils.data import DataLoader
 
-from continual_slam.cli.adapt import build_strategy
+from continual_slam.cli.adapt import build_adaptation_loss, build_strategy, configure_heap
 from continual_slam.cli.build import build_trainer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.strategies.base import ContinualStrategy, SceneInfo
@@ -101,6 +102,7 @@ class OnlineRun:
     peak_rss_mb: float
     replay_environments: int
     peak_gpu_mb: float | None = None
+    asynchronous: dict | None = None
 
 
 def compose_benchmark_config(
@@ -175,22 +177,25 @@ def run_online(
     scene: ToyScene,
     replay: int,
     fast_path: bool | FastPathOptions = True,
+    asynchronous: AsyncOptions | None = None,
 ) -> OnlineRun:
     """Build the strategy (seeded, so every call starts from the same weights and buffer) and
     deploy it on `scene` under a Lightning Trainer; returns timings and results."""
     gc.collect()  # the previous run's objects must not count towards this run's peak memory
+    configure_heap(cfg.adaptation)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     strategy = build_strategy(cfg)
     replay_environments = fill_replay(strategy, cfg, replay)
     module = OnlineAdaptationModule(
         strategy,
-        instantiate(cfg.loss),
+        build_adaptation_loss(cfg),
         instantiate(cfg.slam),
         SceneInfo(name=scene.scene_name, environment=scene.environment, index=0),
         update_cycles=cfg.adaptation.update_cycles,
         min_distance_m=cfg.adaptation.min_distance_m,
         seed=cfg.seed,
         fast_path=fast_path,
+        asynchronous=asynchronous,
     )
     timer, logger = FrameTimer(), MemoryLogger()
     cuda = cfg.trainer.accelerator == "gpu"
@@ -222,6 +227,7 @@ def run_online(
         peak_rss_mb=peak_rss_mb,
         replay_environments=replay_environments,
         peak_gpu_mb=torch.cuda.max_memory_allocated() / 2**20 if cuda else None,
+        asynchronous=module.async_summary() or None,
     )
 
 
@@ -319,11 +325,15 @@ def benchmark(
     compare_naive: bool = False,
     ladder: bool = False,
     repeats: int = 1,
+    asynchronous: AsyncOptions | None = None,
 ) -> dict:
     """The JSON-ready report: the fast path's timing and, with compare_naive, the naive path's
     with the speed-up and the largest differences; ladder adds one entry per cumulative
-    candidate of LADDER. Every path runs `repeats` times, interleaved (naive, ladder, fast),
-    in this process, so that a change of the machine's load hits all of them alike."""
+    candidate of LADDER. Every path runs `repeats` times, interleaved (naive, ladder, fast), in
+    this process, so that a change of the machine's load hits all of them alike. With
+    `asynchronous` the fast path runs in the asynchronous mode (the others stay synchronous):
+    its seconds per frame are then the camera thread's (pacing included) and `asynchronous`
+    reports pose latency, lag and the frames adapted on."""
     scene = bench_scene(cfg, num_frames=2 + warmup + frames)
     variants: dict[str, FastPathOptions] = {}
     if compare_naive or ladder:
@@ -334,7 +344,8 @@ def benchmark(
     runs: dict[str, list[OnlineRun]] = {name: [] for name in variants}
     for _ in range(repeats):
         for name, options in variants.items():
-            runs[name].append(run_online(cfg, scene, replay, options))
+            mode = asynchronous if name == "fast" else None
+            runs[name].append(run_online(cfg, scene, replay, options, mode))
     fast = runs["fast"][0]
     report: dict = {
         "strategy": str(cfg.strategy._target_).rsplit(".", 1)[-1],
@@ -350,6 +361,8 @@ def benchmark(
         "fast_path": asdict(fast_path),
         **Timing.of(runs["fast"], warmup).to_dict(),
     }
+    if asynchronous is not None:
+        report["asynchronous"] = fast.asynchronous
     if "naive" in runs:
         naive = Timing.of(runs["naive"], warmup)
         report["naive"] = naive.to_dict()

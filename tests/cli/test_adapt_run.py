@@ -10,7 +10,7 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
-from continual_slam.cli.adapt import run_adaptation
+from continual_slam.cli.adapt import build_adaptation_loss, run_adaptation
 from continual_slam.run_state import load_run_state
 
 TWO_SCENES = [
@@ -89,6 +89,9 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
         ("adaptation.checkpoint_every_frames=-1", "checkpoint_every_frames must be >= 0"),
         ("adaptation.max_speed_mps=0", "max_speed_mps must be positive"),
         ("adaptation.max_consecutive_faults=0", "max_consecutive_faults must be at least 1"),
+        ("adaptation.loss_scales=[4]", "loss_scales must list distinct scales of 0..3"),
+        ("adaptation.loss_scales=[0,0]", "loss_scales must list distinct scales"),
+        ("adaptation.asynchronous.max_lag_frames=0", "max_lag_frames must be at least 1"),
     ],
 )
 def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override, message):
@@ -105,3 +108,29 @@ def test_an_unregistered_scene_class_is_refused_naming_the_datasets(tmp_path: Pa
     with pytest.raises(ValueError, match=r"stream.scenes\[1\].*not a registered dataset.*kitti"):
         run_adaptation(cfg, tmp_path)
     assert not (tmp_path / "scenes").exists()
+
+
+def test_the_asynchronous_mode_reports_its_lag_in_metrics_json(tmp_path: Path):
+    cfg = _config(
+        TWO_SCENES
+        + [
+            "strategy=dual",
+            "adaptation.asynchronous.enabled=true",
+            "adaptation.asynchronous.max_lag_frames=2",
+            "adaptation.asynchronous.realtime=false",
+        ]
+    )
+    run_adaptation(cfg, tmp_path)
+    for folder in sorted((tmp_path / "scenes").iterdir()):
+        metrics = json.loads((folder / "metrics.json").read_text())
+        assert metrics["asynchronous"] is True and metrics["max_lag_frames"] == 2
+        assert 1 <= metrics["pose_lag_frames_max"] <= 2
+        triplets = metrics["frames_used"] - 2
+        assert metrics["frames_adapted"] + metrics["frames_not_adapted"] == triplets
+        assert metrics["frames_adapted"] >= triplets // 2
+
+
+def test_loss_scales_restrict_the_online_loss_only(tmp_path: Path):
+    cfg = _config(TWO_SCENES + ["strategy=fixed", "adaptation.loss_scales=[0]"])
+    assert build_adaptation_loss(cfg).scales == [0]
+    assert build_adaptation_loss(_config(TWO_SCENES)).scales == [0, 1, 2, 3]

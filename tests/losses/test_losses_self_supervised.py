@@ -123,6 +123,44 @@ def test_scales_are_combined_as_documented(plane_scene, rigid_transform):
     torch.testing.assert_close(terms.smoothness, torch.stack(smoothness).mean())
 
 
+@pytest.mark.parametrize("scales", [[0], [1, 3], [3, 0, 2]])
+def test_a_subset_of_scales_averages_those_scales_only(plane_scene, rigid_transform, scales):
+    """The loss on `scales` is the mean of the single-scale losses (whose mean over all scales
+    is the default loss), and the other scales' disparities do not enter it."""
+    scene = plane_scene(32, 96, batch=2)
+    target, depth, sources, transforms, translations = triplet(scene, rigid_transform, 2)
+    disparities = [d * 1.3 for d in disparity_pyramid(depth)]
+
+    def terms(subset, disparities=disparities):
+        loss = SelfSupervisedLoss(min_depth=MIN_DEPTH, identity_noise_std=0.0, scales=subset)
+        return loss(
+            target,
+            sources,
+            transforms,
+            disparities,
+            scene.K,
+            translations.norm(dim=-1),
+            translations,
+        )
+
+    single = {s: terms([s]) for s in range(4)}
+    subset = terms(scales)
+    for name in ("photometric", "smoothness"):
+        expected = torch.stack([getattr(single[s], name) for s in scales]).mean()
+        torch.testing.assert_close(getattr(subset, name), expected)
+        everything = torch.stack([getattr(single[s], name) for s in range(4)]).mean()
+        torch.testing.assert_close(getattr(terms(None), name), everything)
+    others = [d if s in scales else d * 0.5 for s, d in enumerate(disparities)]
+    torch.testing.assert_close(terms(scales, others).total, subset.total)
+    assert not torch.allclose(terms(None, others).total, terms(None).total)
+
+
+@pytest.mark.parametrize("scales", [[], [4], [-1], [1, 1]])
+def test_impossible_scale_subsets_are_refused(scales):
+    with pytest.raises(ValueError, match="scale"):
+        SelfSupervisedLoss(num_scales=4, scales=scales)
+
+
 def test_gradients_reach_disparities_and_poses(plane_scene, rigid_transform):
     scene = plane_scene(32, 96)
     target, depth, sources, transforms, translations = triplet(scene, rigid_transform, 1)

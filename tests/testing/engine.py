@@ -54,6 +54,7 @@ def run_scene(
     on_checkpoint=None,
     resume: dict | None = None,
     slam=None,
+    asynchronous=None,
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
 
@@ -71,6 +72,7 @@ def run_scene(
         checkpoint_every=checkpoint_every,
         on_checkpoint=on_checkpoint,
         resume=resume,
+        asynchronous=asynchronous,
     )
     trainer = L.Trainer(
         accelerator="cpu",

@@ -22,6 +22,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader
 
+from continual_slam.allocator import fix_mmap_threshold, release_free_heap
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.cli.build import build_loggers, build_networks, build_trainer
 from continual_slam.cli.pretraining_stage import (
@@ -35,7 +36,9 @@ from continual_slam.cli.validation import validate_adaptation_config
 from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
+from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.run_state import (
     SCENE_CHECKPOINT_FILE,
     SceneCheckpoint,
@@ -69,6 +72,7 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
 def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
     """Deploy over `cfg.stream.scenes`; returns the path of summary.json."""
     validate_adaptation_config(cfg)
+    configure_heap(cfg.adaptation)
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     L.seed_everything(cfg.seed, workers=True)
@@ -91,7 +95,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             checkpoint.module_state["next_frame"],
         )
     checkpoint_every = int(cfg.adaptation.get("checkpoint_every_frames") or 0)
-    loss = instantiate(cfg.loss)
+    loss = build_adaptation_loss(cfg)
     slam = instantiate(cfg.slam)
 
     summary = _read_summary(output_dir)
@@ -143,6 +147,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
             on_checkpoint=save_checkpoint if checkpoint_every else None,
             resume=resume,
             max_speed_mps=float(cfg.adaptation.get("max_speed_mps", 70.0)),
+            asynchronous=async_options(cfg.adaptation),
         )
         trainer = build_trainer(
             cfg.trainer,
@@ -175,6 +180,8 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
         if strategy.buffer is not None:
             strategy.buffer.purge()
         _write_summary(output_dir, summary)
+        if cfg.adaptation.get("release_heap_after_scene", True):
+            release_free_heap()
     print(format_summary_table(summary))
     return output_dir / "summary.json"
 
@@ -235,6 +242,30 @@ def _valid_scene_checkpoint(state_dir: Path, progress: StreamProgress) -> SceneC
     return checkpoint
 
 
+def configure_heap(adaptation: DictConfig) -> None:
+    """Pin glibc's mmap threshold to `adaptation.mmap_threshold_bytes` (null: leave glibc's
+    dynamic one), process-wide; see `continual_slam.allocator`."""
+    threshold = adaptation.get("mmap_threshold_bytes")
+    if threshold is not None:
+        fix_mmap_threshold(int(threshold))
+
+
+def build_adaptation_loss(cfg: DictConfig) -> SelfSupervisedLoss:
+    """`cfg.loss`, restricted to `adaptation.loss_scales` when set (an approximation)."""
+    scales = cfg.adaptation.get("loss_scales")
+    if scales is None:
+        return instantiate(cfg.loss)
+    return instantiate(cfg.loss, scales=list(scales))
+
+
+def async_options(adaptation: DictConfig) -> AsyncOptions | None:
+    """The asynchronous mode's options from `adaptation.asynchronous` (None: synchronous)."""
+    asynchronous = adaptation.get("asynchronous")
+    if asynchronous is None or not asynchronous.enabled:
+        return None
+    return AsyncOptions(int(asynchronous.max_lag_frames), bool(asynchronous.realtime))
+
+
 def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wall_s: float) -> dict:
     """Trajectory, frame indices, metrics.json and trajectory.png of one finished scene."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -255,6 +286,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         **module.input_guard.counts,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "wall_seconds": wall_s,
+        **module.async_summary(),
         **module.slam.summary(),
         **module.slam.write_outputs(folder),
     }

@@ -49,6 +49,24 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
             "adaptation.checkpoint_every_frames must be >= 0 (0: no in-scene checkpoints), got "
             f"{adaptation.checkpoint_every_frames}"
         )
+    scales = adaptation.get("loss_scales")
+    if scales is not None:
+        num_scales = int(cfg.loss.num_scales)
+        if (
+            not scales
+            or len(set(scales)) != len(scales)
+            or not set(scales) <= set(range(num_scales))
+        ):
+            raise ValueError(
+                "adaptation.loss_scales must list distinct scales of 0.."
+                f"{num_scales - 1} (loss.num_scales = {num_scales}), or be null; got {list(scales)}"
+            )
+    asynchronous = adaptation.get("asynchronous")
+    if asynchronous is not None and int(asynchronous.max_lag_frames) < 1:
+        raise ValueError(
+            "adaptation.asynchronous.max_lag_frames must be at least 1 (a pose cannot wait for "
+            f"its own frame's updates), got {asynchronous.max_lag_frames}"
+        )
     if not float(adaptation.get("max_speed_mps", 70.0)) > 0:
         raise ValueError(
             f"adaptation.max_speed_mps must be positive, got {adaptation.max_speed_mps}"

@@ -15,6 +15,7 @@ from torch.utils.data import IterableDataset
 
 from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
+from continual_slam.lit.asynchronous import AsyncOptions, PoseSnapshot, UpdateWorker
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
 from continual_slam.lit.input_guard import InputGuard
@@ -87,6 +88,12 @@ class OnlineAdaptationModule(L.LightningModule):
     besides the strategy's state_dict. A module built with `resume=` such a checkpoint (and the
     strategy's state_dict loaded) continues the scene where it was taken, bit-identically; feed it
     `SceneFrames(scene, first_index=checkpoint["next_frame"])`.
+
+    Asynchronous mode (`asynchronous=AsyncOptions(...)`, off by default): every frame's pose
+    comes at once from a snapshot of the odometry PoseNet while a worker thread runs the update
+    cycles behind, with a bounded lag (`continual_slam.lit.asynchronous`); poses from the update
+    cycles are not used, Lightning's backward and optimiser-step hooks are bypassed in the worker
+    (plain `backward()` and `optimizer.step()`), and a checkpoint first waits for the worker.
     """
 
     def __init__(
@@ -105,6 +112,7 @@ class OnlineAdaptationModule(L.LightningModule):
         on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
         resume: dict | None = None,
         max_speed_mps: float = 70.0,
+        asynchronous: AsyncOptions | None = None,
     ) -> None:
         super().__init__()
         if update_cycles < 1:
@@ -146,6 +154,15 @@ class OnlineAdaptationModule(L.LightningModule):
         self.nonfinite_updates = 0
         self.consecutive_faults = 0
         self.seconds_adapting = 0.0
+        self.asynchronous = asynchronous
+        self._worker: UpdateWorker | None = None
+        self._snapshot: PoseSnapshot | None = None
+        self._clock: tuple[float, float] | None = None  # (wall, timestamp) of the first frame
+        self._worker_metrics: deque[tuple[int, dict[str, float]]] = deque()
+        self.pose_lags_frames: list[int] = []
+        self.pose_latencies_s: list[float] = []
+        self.frames_adapted_behind = 0
+        self.seconds_waiting_for_updates = 0.0
 
     @property
     def frames_skipped(self) -> int:
@@ -174,13 +191,26 @@ class OnlineAdaptationModule(L.LightningModule):
         )
         if self.feature_cache is not None:  # frame indices restart; weights were replaced
             self.feature_cache.clear()
+        if self.asynchronous is not None:
+            # Used frames 1 and 2 have no triplet: the first one (3) has lag 1 by this count.
+            self._snapshot = PoseSnapshot(odometry.pose_net, max(self.frames_used, 2))
+            self._worker = UpdateWorker()
+            self._clock = None
 
     def on_train_end(self) -> None:
+        if self._worker is not None:
+            self._wait_for_updates()
+            self._worker.close()
+            self._worker = None
         self.strategy.on_scene_end(self.scene)
 
     def training_step(self, frame: Frame | UnreadableFrame, frame_number: int) -> None:
         self._process(frame)
+        if self._worker is not None:
+            self._log_worker_metrics()
         if self.checkpoint_every and self.frames_total % self.checkpoint_every == 0:
+            if self._worker is not None:
+                self._wait_for_updates()
             self.on_checkpoint(self)
 
     def _process(self, frame: Frame | UnreadableFrame) -> None:
@@ -191,6 +221,8 @@ class OnlineAdaptationModule(L.LightningModule):
         frame = self.input_guard.admit(frame)
         if frame is None:
             return None
+        if self.asynchronous is not None and self.asynchronous.realtime:
+            self._wait_for_camera(frame.timestamp_s)
         distance_m = self.gate.offer(frame)
         if distance_m is None:
             return None
@@ -207,7 +239,10 @@ class OnlineAdaptationModule(L.LightningModule):
         else:
             triplet = Triplet.from_frames(*self.window, distances_m=tuple(self.window_distances_m))
             frames = tuple(f.index for f in self.window)
-            T_prev_cur = self._adapt(triplet.to(self.device), frames)
+            if self._worker is None:
+                T_prev_cur = self._adapt(triplet.to(self.device), frames)
+            else:
+                T_prev_cur = self._adapt_behind(triplet.to(self.device), frames, started)
         self.slam.add_frame(frame, T_prev_cur)
         self.seconds_adapting += time.perf_counter() - started
         return None
@@ -215,14 +250,31 @@ class OnlineAdaptationModule(L.LightningModule):
     @torch.no_grad()
     def _predict_pose(self, earlier: torch.Tensor, later: torch.Tensor) -> np.ndarray:
         """(4, 4) T_prev_cur from the odometry learner's PoseNet alone; images (1, 3, H, W)."""
+        if self._snapshot is not None:
+            return self._snapshot.predict(earlier.to(self.device), later.to(self.device))[0]
         pose_net = self.strategy.odometry_learner().pose_net
         output = pose_net(earlier.to(self.device), later.to(self.device))
         return torch.linalg.inv(output.T_later_earlier[0]).double().cpu().numpy()
 
     def _adapt(self, online: Triplet, frames: FrameIndices) -> np.ndarray:
-        """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t)."""
+        """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t);
+        the odometry step T_prev_cur (4, 4) of frame t."""
+        T_prev_cur, metrics = self._update_learners(online, frames, lightning_hooks=True)
+        self.strategy.after_frame(online)
+        if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
+            T_prev_cur = self._predict_pose(online.target, online.later)
+        self._log_frame(metrics, T_prev_cur, online)
+        return T_prev_cur
+
+    def _update_learners(
+        self, online: Triplet, frames: FrameIndices, lightning_hooks: bool
+    ) -> tuple[np.ndarray | None, dict[str, float]]:
+        """The update cycles of every updating learner on its batch of `online`: the odometry
+        learner's last-pass T_prev_cur (None when it did not adapt or that pass faulted) and the
+        learners' metrics. Without lightning_hooks (the worker thread) backward and step are
+        plain torch calls."""
         odometry = self.strategy.odometry_learner()
-        optimizers = self._optimizers_by_learner()
+        optimizers = self._optimizers_by_learner() if lightning_hooks else {}
         T_prev_cur: np.ndarray | None = None
         metrics: dict[str, float] = {}
         learners = self.strategy.updating_learners()
@@ -230,7 +282,7 @@ class OnlineAdaptationModule(L.LightningModule):
             self.feature_cache.start_frame(frames, learners)
         for learner in learners:
             batch = self.strategy.prepare_batch(learner, online)
-            optimizer = optimizers[id(learner)]
+            optimizer = optimizers.get(id(learner), learner.optimizer)
             features = None
             if self.feature_cache is not None:
                 features = self.feature_cache.features(learner, batch, online, frames)
@@ -245,7 +297,10 @@ class OnlineAdaptationModule(L.LightningModule):
                 )
                 loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
                 optimizer.zero_grad(set_to_none=True)
-                self.manual_backward(loss)
+                if lightning_hooks:
+                    self.manual_backward(loss)
+                else:
+                    loss.backward()
                 if not _finite_update(loss, learner):
                     optimizer.zero_grad(set_to_none=True)
                     self._count_fault(learner.name, frames)
@@ -262,11 +317,75 @@ class OnlineAdaptationModule(L.LightningModule):
                 prediction.terms.photometric.detach()
             )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
-        self.strategy.after_frame(online)
-        if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
-            T_prev_cur = self._predict_pose(online.target, online.later)
-        self._log_frame(metrics, T_prev_cur, online)
+        return T_prev_cur, metrics
+
+    # --- asynchronous mode ---------------------------------------------------------------------
+
+    def _adapt_behind(self, online: Triplet, frames: FrameIndices, arrived: float) -> np.ndarray:
+        """The pose of frame t from the snapshot (waiting while its weights are more than
+        max_lag_frames old), then the triplet handed to the worker."""
+        number = self.frames_used
+        max_lag = self.asynchronous.max_lag_frames
+        self.seconds_waiting_for_updates += self._worker.wait_for(
+            lambda: number - self._snapshot.frame_number <= max_lag
+        )
+        T_prev_cur, weights_frame = self._snapshot.predict(online.target, online.later)
+        self.pose_lags_frames.append(number - weights_frame)
+        self.pose_latencies_s.append(time.perf_counter() - arrived)
+        step = self.stream_step_offset + self.frames_total
+        driven_m = float(online.distances_m[0, 1])
+
+        def update() -> None:
+            _, metrics = self._update_learners(online, frames, lightning_hooks=False)
+            self.strategy.after_frame(online)
+            self._snapshot.refresh(self.strategy.odometry_learner().pose_net, number)
+            self.frames_adapted_behind += 1
+            metrics["adapt/driven_m"] = driven_m
+            metrics["adapt/frames_used"] = float(number)
+            metrics["adapt/pose_lag_frames"] = float(number - weights_frame)
+            self._worker_metrics.append((step, metrics))
+
+        self._worker.submit(update)
         return T_prev_cur
+
+    def _wait_for_camera(self, timestamp_s: float) -> None:
+        """Sleep until the frame's time after the scene's first frame has passed (a live camera)."""
+        now = time.perf_counter()
+        if self._clock is None:
+            self._clock = (now, timestamp_s)
+            return
+        due = self._clock[0] + (timestamp_s - self._clock[1])
+        if due > now:
+            time.sleep(due - now)
+
+    def _wait_for_updates(self) -> None:
+        self.seconds_waiting_for_updates += self._worker.drain()
+        self._log_worker_metrics()
+
+    def _log_worker_metrics(self) -> None:
+        """Hand the worker's finished frames' metrics to the loggers (from this thread)."""
+        while self._worker_metrics:
+            step, metrics = self._worker_metrics.popleft()
+            for logger in self.loggers:
+                logger.log_metrics(metrics, step=step)
+
+    def async_summary(self) -> dict:
+        """The asynchronous mode's figures for metrics.json ({} when synchronous)."""
+        if self.asynchronous is None:
+            return {}
+        lags = np.asarray(self.pose_lags_frames or [0])
+        latencies = np.asarray(self.pose_latencies_s or [0.0])
+        return {
+            "asynchronous": True,
+            "max_lag_frames": self.asynchronous.max_lag_frames,
+            "pose_lag_frames_mean": float(lags.mean()),
+            "pose_lag_frames_max": int(lags.max()),
+            "pose_latency_s_median": float(np.median(latencies)),
+            "pose_latency_s_max": float(latencies.max()),
+            "frames_adapted": self.frames_adapted_behind,
+            "frames_not_adapted": len(self.pose_lags_frames) - self.frames_adapted_behind,
+            "seconds_waiting_for_updates": self.seconds_waiting_for_updates,
+        }
 
     # --- in-scene checkpoints ------------------------------------------------------------------
 

@@ -30,7 +30,8 @@ class LossTerms:
         velocity: () velocity supervision.
         total_per_sample: (B,) total loss of each sample (for replay mixing).
         automask_fraction: () fraction of pixels kept by the auto-mask, over scales (detached).
-        warped: S detached (B, 3, H, W) sources warped into the target at scale 0, for logging.
+        warped: S detached (B, 3, H, W) sources warped into the target at scale 0, for logging
+            (empty when scale 0 is not among the scales).
     """
 
     total: torch.Tensor
@@ -71,6 +72,11 @@ class SelfSupervisedLoss(nn.Module):
 
     Pixels whose warp leaves the source image are not masked (border padding, as in Monodepth2);
     the per-pixel minimum over sources mostly picks a source that sees them.
+
+    `scales` (default: all ``num_scales``) restricts the photometric and smoothness terms to
+    the listed scales, averaged over them: an approximation that saves the full-resolution
+    warps and SSIM of the others (e.g. ``[0]`` during online adaptation,
+    `adaptation.loss_scales`); the decoder still predicts every scale.
     """
 
     def __init__(
@@ -83,8 +89,16 @@ class SelfSupervisedLoss(nn.Module):
         min_depth: float = 0.1,
         max_depth: float | None = None,
         identity_noise_std: float = 1e-5,
+        scales: list[int] | None = None,
     ) -> None:
         super().__init__()
+        self.scales = list(range(num_scales)) if scales is None else [int(s) for s in scales]
+        if not self.scales or any(not 0 <= s < num_scales for s in self.scales):
+            raise ValueError(
+                f"loss scales must be a non-empty subset of 0..{num_scales - 1}, got {scales}"
+            )
+        if len(set(self.scales)) != len(self.scales):
+            raise ValueError(f"loss scales repeat a scale: {scales}")
         self.ssim_weight = ssim_weight
         self.smoothness_weight = smoothness_weight
         self.velocity_weight = velocity_weight
@@ -140,7 +154,8 @@ class SelfSupervisedLoss(nn.Module):
         smoothness = target.new_zeros(target.shape[0])
         automask_fraction = target.new_zeros(())
         warped_scale0: list[torch.Tensor] = []
-        for scale, disparity in enumerate(disparities):
+        for scale in self.scales:
+            disparity = disparities[scale]
             disparity_full = disparity
             if disparity.shape[-2:] != (height, width):
                 disparity_full = F.interpolate(
@@ -164,8 +179,8 @@ class SelfSupervisedLoss(nn.Module):
             smoothness = smoothness + edge_aware_smoothness(disparity, target) / 2**scale
             automask_fraction = automask_fraction + automask.float().mean()
 
-        photometric = photometric / self.num_scales
-        smoothness = smoothness / self.num_scales
+        photometric = photometric / len(self.scales)
+        smoothness = smoothness / len(self.scales)
         velocity = velocity_loss(translations, distances_m)
         total_per_sample = (
             photometric + self.smoothness_weight * smoothness + self.velocity_weight * velocity
@@ -176,6 +191,6 @@ class SelfSupervisedLoss(nn.Module):
             smoothness=smoothness.mean(),
             velocity=velocity.mean(),
             total_per_sample=total_per_sample,
-            automask_fraction=(automask_fraction / self.num_scales).detach(),
+            automask_fraction=(automask_fraction / len(self.scales)).detach(),
             warped=warped_scale0,
         )
