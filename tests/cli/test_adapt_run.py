@@ -92,6 +92,8 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
         ("adaptation.loss_scales=[4]", "loss_scales must list distinct scales of 0..3"),
         ("adaptation.loss_scales=[0,0]", "loss_scales must list distinct scales"),
         ("adaptation.asynchronous.max_lag_frames=0", "max_lag_frames must be at least 1"),
+        ("trainer.strategy=ddp", "adapts one stream in one process"),
+        ("trainer.devices=2", "adapts one stream in one process"),
     ],
 )
 def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override, message):

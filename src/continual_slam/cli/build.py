@@ -8,7 +8,7 @@ from pathlib import Path
 import lightning as L
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import (
@@ -61,5 +61,28 @@ def build_loggers(logger_cfg: DictConfig | None) -> list[Logger]:
     return [instantiate(entry) for entry in logger_cfg.values() if entry is not None]
 
 
-def build_trainer(trainer_cfg: DictConfig, output_dir: Path, **kwargs) -> L.Trainer:
-    return instantiate(trainer_cfg, default_root_dir=str(output_dir), **kwargs)
+def build_trainer(
+    trainer_cfg: DictConfig, output_dir: Path, callbacks: list | None = None, **kwargs
+) -> L.Trainer:
+    """Trainer from `conf/trainer` writing under `output_dir`; `kwargs` override the config.
+
+    `trainer.callbacks` (a dict keyed by name, each entry with a `_target_`) adds Lightning
+    callbacks after the caller's `callbacks`. Strategy, devices and num_nodes pass through as
+    configured (`trainer.strategy=ddp trainer.devices=N trainer.num_nodes=M`).
+    """
+    trainer_cfg = trainer_cfg.copy()  # shallow: keeps the parent, so interpolations resolve
+    with open_dict(trainer_cfg):
+        configured = trainer_cfg.pop("callbacks", None) or {}
+    extra = []
+    for name, entry in configured.items():
+        if entry is None:
+            continue
+        if not isinstance(entry, DictConfig) or "_target_" not in entry:
+            raise ValueError(f"trainer.callbacks.{name}: expected a mapping with a _target_")
+        extra.append(instantiate(entry))
+    return instantiate(
+        trainer_cfg,
+        default_root_dir=str(output_dir),
+        callbacks=[*(callbacks or []), *extra],
+        **kwargs,
+    )

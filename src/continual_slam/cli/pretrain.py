@@ -22,7 +22,13 @@ log = logging.getLogger(__name__)
 
 
 def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
-    """Pre-train on `cfg.dataset`; returns the path of the saved weights (`weights.pt`)."""
+    """Pre-train on `cfg.dataset`; returns the path of the saved weights (`weights.pt`).
+
+    Under DDP (`trainer.strategy=ddp`) every rank runs this function: Lightning re-launches
+    train.py for a node's further ranks in rank zero's Hydra folder (srun or torchrun start them
+    instead on a cluster). Only global rank zero logs the hyperparameters and writes weights.pt;
+    checkpoints and loggers guard themselves.
+    """
     L.seed_everything(cfg.seed, workers=True)
     depth_net, pose_net = build_networks(cfg.model)
     dataset = SceneTriplets(build_scenes(cfg.dataset, cfg.data.scenes))
@@ -52,25 +58,28 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         automask_warmup_steps=int(cfg.get("automask_warmup_steps") or 0),
     )
     loggers = build_loggers(cfg.get("logger"))
-    for logger in loggers:
-        logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
     checkpoint = ModelCheckpoint(dirpath=output_dir / "checkpoints", save_last=True)
     trainer = build_trainer(
         cfg.trainer, output_dir, logger=loggers or False, callbacks=[checkpoint]
     )
+    if trainer.is_global_zero:  # known once the Trainer is built, also on other nodes
+        for logger in loggers:
+            logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
     trainer.fit(module, train_dataloaders=train_loader, val_dataloaders=val_loader)
     weights_path = output_dir / "weights.pt"
-    save_weights(
-        weights_path,
-        depth_net,
-        pose_net,
-        metadata={
-            "stage": "pretrain",
-            "dataset": OmegaConf.to_container(cfg.dataset, resolve=True),
-            "scenes": OmegaConf.to_container(cfg.data.scenes, resolve=True),
-            "epochs": trainer.current_epoch,
-            "global_step": trainer.global_step,
-        },
-    )
-    log.info("pre-trained weights written to %s", weights_path)
+    if trainer.is_global_zero:  # DDP keeps parameters equal (BatchNorm statistics: rank 0's)
+        save_weights(
+            weights_path,
+            depth_net,
+            pose_net,
+            metadata={
+                "stage": "pretrain",
+                "dataset": OmegaConf.to_container(cfg.dataset, resolve=True),
+                "scenes": OmegaConf.to_container(cfg.data.scenes, resolve=True),
+                "epochs": trainer.current_epoch,
+                "global_step": trainer.global_step,
+            },
+        )
+        log.info("pre-trained weights written to %s", weights_path)
+    trainer.strategy.barrier("pretrain weights saved")  # no rank returns before the file exists
     return weights_path

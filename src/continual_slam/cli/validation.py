@@ -49,6 +49,18 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
             "adaptation.checkpoint_every_frames must be >= 0 (0: no in-scene checkpoints), got "
             f"{adaptation.checkpoint_every_frames}"
         )
+    trainer = cfg.get("trainer") or {}
+    distributed = {
+        key: trainer.get(key)
+        for key, single in (("strategy", "auto"), ("devices", 1), ("num_nodes", 1))
+        if trainer.get(key, single) != single
+    }
+    if distributed:
+        raise ValueError(
+            f"trainer {distributed}: the deployment job adapts one stream in one process; "
+            "distributed training is for pre-training (--config-name pretrain), and sweeps run "
+            "in parallel through a Hydra launcher (README, 'Scaling out')"
+        )
     scales = adaptation.get("loss_scales")
     if scales is not None:
         num_scales = int(cfg.loss.num_scales)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from lightning.pytorch.loggers import Logger, WandbLogger
+from lightning.pytorch.utilities import rank_zero_only
 from matplotlib import colormaps
 from PIL import Image
 from torch import Tensor
@@ -26,6 +27,7 @@ def to_uint8(image: Tensor) -> np.ndarray:
     )
 
 
+@rank_zero_only  # writes files itself (file-based loggers): once, not on every DDP rank
 def log_image_pairs(
     loggers: list[Logger], key: str, images: Tensor, disparities: Tensor, step: int
 ) -> None:

@@ -76,7 +76,13 @@ class PretrainModule(L.LightningModule):
             f"{stage}/velocity": terms.velocity,
             f"{stage}/automask_fraction": terms.automask_fraction,
         }
-        self.log_dict(metrics, on_step=on_step, on_epoch=not on_step, batch_size=batch.batch_size)
+        self.log_dict(  # epoch means (validation) are averaged over DDP ranks
+            metrics,
+            on_step=on_step,
+            on_epoch=not on_step,
+            batch_size=batch.batch_size,
+            sync_dist=not on_step,
+        )
         if on_step and self.log_images_every_n_steps > 0:
             if self.global_step % self.log_images_every_n_steps == 0 and self.loggers:
                 n = min(self.num_logged_images, batch.batch_size)
