@@ -6,8 +6,9 @@ Deploys `--scenes` toy scenes of `--frames` frames each (different environments,
 buffer keeps growing until its capacity) with `python train.py`'s code path
 (`continual_slam.cli.adapt.run_adaptation`), samples the process's resident set size every
 `--interval` seconds from a background thread, and prints the timeline with the RSS at each
-scene end. Once the buffer is full the RSS must stay flat: `growth_after_full_mb` is the RSS at
-the end minus the RSS when the buffer first reached capacity.
+scene end. Once the buffer is full and every environment has had a scene (from then on the
+generalizer's replay batch keeps its size) the RSS must stay flat: `growth_after_steady_mb` is the
+RSS at the last scene's end minus that at the end of the scene where both first held.
 """
 
 from __future__ import annotations
@@ -135,6 +136,11 @@ def main() -> None:
         if full_after_scene is None and adapted >= args.capacity:
             full_after_scene = number
     rss_at = [_rss_when_done(sampler.samples, count) for count in range(1, len(summary) + 1)]
+    # Scene i replays one sample of every other environment seen before it (the pre-training
+    # one included): the batch stops growing once all `environments` labels have had a scene.
+    steady_after_scene = None
+    if full_after_scene is not None and len(summary) > args.environments:
+        steady_after_scene = max(full_after_scene, args.environments - 1)
     report = {
         "frames": args.scenes * args.frames,
         "capacity": args.capacity,
@@ -146,9 +152,10 @@ def main() -> None:
         "rss_mb_at_scene_end": rss_at,
         "buffer_full_after_scene": full_after_scene,
         "peak_rss_mb": max(rss for _, rss, _ in sampler.samples),
-        "growth_after_full_mb": None
-        if full_after_scene is None
-        else sampler.samples[-1][1] - rss_at[full_after_scene],
+        "steady_after_scene": steady_after_scene,
+        "growth_after_steady_mb": None
+        if steady_after_scene is None
+        else rss_at[-1] - rss_at[steady_after_scene],
         "samples": sampler.samples,
     }
     if args.json:

@@ -346,6 +346,7 @@ class OnlineAdaptationModule(L.LightningModule):
             self._worker_metrics.append((step, metrics))
 
         self._worker.submit(update)
+        self.log("frames_used", float(number), prog_bar=True, logger=False)
         return T_prev_cur
 
     def _wait_for_camera(self, timestamp_s: float) -> None:
@@ -370,7 +371,9 @@ class OnlineAdaptationModule(L.LightningModule):
                 logger.log_metrics(metrics, step=step)
 
     def async_summary(self) -> dict:
-        """The asynchronous mode's figures for metrics.json ({} when synchronous)."""
+        """The asynchronous mode's figures for metrics.json ({} when synchronous). There the
+        scene's seconds_per_frame is the camera thread's time per used frame (pacing excluded,
+        waits for the worker included)."""
         if self.asynchronous is None:
             return {}
         lags = np.asarray(self.pose_lags_frames or [0])
