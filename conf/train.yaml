@@ -30,8 +30,8 @@ adaptation:
                             # valid one and counted (continual_slam.lit.input_guard)
   max_consecutive_faults: 10  # updates in a row with a non-finite loss or gradient (each one is
                             # skipped and counted) before the scene stops with an error
-  mmap_threshold_bytes: 1048576  # glibc: tensors of 1 MiB and more mmap'ed, so freed ones leave
-                            # the resident set (null: glibc's own, which creeps; allocator.py)
+  mmap_threshold_bytes: null  # e.g. 1048576: glibc mmaps every tensor of 1 MiB and more, so freed
+                            # ones leave the resident set at once, but steps get slower (allocator.py)
   release_heap_after_scene: true  # give free heap pages back (malloc_trim) after each scene
   asynchronous:             # CoVIO-style: poses at once from the current weights, updates in a
     enabled: false          # worker thread behind the camera (continual_slam.lit.asynchronous)

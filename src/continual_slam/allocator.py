@@ -5,8 +5,11 @@ start) with its own mmap and unmaps it on free, but after each such free it rais
 to that block's size (up to 32 MiB). From then on the online step's multi-megabyte tensors come
 from the heap, and freed heap pages below a live block are not given back: the resident set
 creeps by tens of MB per scene although no tensor or object is retained (scripts/soak.py).
-`fix_mmap_threshold` pins the threshold, which stops the raise; `release_free_heap` gives the
-free heap pages back (malloc_trim), e.g. after each scene. Elsewhere both do nothing.
+`release_free_heap` gives the free heap pages back (malloc_trim), e.g. after each scene: the job
+does that by default. `fix_mmap_threshold` pins the threshold, which stops the raise, but every
+large tensor then costs an mmap and its page faults: a pre-training step at 64x192, batch 4, took
+1.3-1.45x as long with 1 MiB (scripts/soak.py and README, "Faults, crashes and resuming").
+Elsewhere than glibc both do nothing.
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from continual_slam.benchmarking import (
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
@@ -270,3 +271,19 @@ def test_benchmark_report_compares_with_the_naive_path():
     assert 0 < report["min"] <= report["seconds_per_frame"] <= report["max"]
     assert report["peak_rss_mb"] > 0 and report["speedup_vs_naive"] > 0
     assert report["max_abs_pose_diff"] <= TOLERANCE and report["max_abs_loss_diff"] <= TOLERANCE
+
+
+def test_benchmark_reports_the_asynchronous_mode():
+    cfg = compose_benchmark_config(CONF_DIR, "expert", HEIGHT, WIDTH, cycles=2)
+    report = benchmark(
+        cfg,
+        frames=4,
+        warmup=1,
+        replay=0,
+        fast_path=FastPathOptions(),
+        asynchronous=AsyncOptions(max_lag_frames=2, realtime=False),
+    )
+    summary = report["asynchronous"]
+    assert summary["asynchronous"] is True and 1 <= summary["pose_lag_frames_max"] <= 2
+    assert summary["frames_adapted"] + summary["frames_not_adapted"] == 5
+    assert report["timed_frames"] == 4
