@@ -282,7 +282,7 @@ class OnlineAdaptationModule(L.LightningModule):
             self.feature_cache.start_frame(frames, learners)
         for learner in learners:
             batch = self.strategy.prepare_batch(learner, online)
-            optimizer = optimizers.get(id(learner), learner.optimizer)
+            optimizer = optimizers[id(learner)] if lightning_hooks else learner.optimizer
             features = None
             if self.feature_cache is not None:
                 features = self.feature_cache.features(learner, batch, online, frames)
