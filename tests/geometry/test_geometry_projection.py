@@ -4,12 +4,15 @@ import torch
 import torch.nn.functional as F
 
 from continual_slam.geometry import (
+    axis_angle_to_matrix,
     backproject,
     disparity_to_depth,
     invert_transform,
     pixels_to_grid,
     project,
+    reproject,
     rescale_intrinsics,
+    sample_image,
     warp_image,
 )
 
@@ -230,3 +233,34 @@ def test_non_finite_depth_is_invalid_and_its_backward_does_not_crash():
     assert not valid[0, 0, 4:8, 4:8].any() and not valid[1, 0, 0, 0]
     warped.sum().backward()
     assert torch.isfinite(image.grad).all()
+
+
+def test_reproject_equals_backproject_transform_project():
+    # The folded form d (K R K^-1) p + K t against the three steps it replaces.
+    height, width = 13, 21
+    generator = torch.Generator().manual_seed(3)
+    K = random_intrinsics(2, height, width, generator)
+    depth = 0.5 + 20.0 * torch.rand(2, 1, height, width, generator=generator, dtype=torch.float64)
+    rotation = axis_angle_to_matrix(
+        0.2 * torch.randn(2, 3, generator=generator, dtype=torch.float64)
+    )
+    T_source_target = torch.eye(4, dtype=torch.float64).repeat(2, 1, 1)
+    T_source_target[:, :3, :3] = rotation
+    T_source_target[:, :3, 3] = 0.5 * torch.randn(2, 3, generator=generator, dtype=torch.float64)
+    points_target = backproject(depth, torch.linalg.inv(K))
+    points_source = (
+        points_target @ rotation[:, None].transpose(-1, -2) + T_source_target[:, None, None, :3, 3]
+    )
+    pixels, depth_source = reproject(depth, T_source_target, K)
+    torch.testing.assert_close(depth_source, points_source[..., 2], atol=1e-10, rtol=0)
+    # Points behind the source camera give meaningless pixels in both forms (flagged invalid).
+    in_front = points_source[..., 2] > 0
+    assert in_front.float().mean() > 0.5
+    torch.testing.assert_close(
+        pixels[in_front], project(points_source, K)[in_front], atol=1e-9, rtol=0
+    )
+
+
+def test_sample_image_at_pixel_centres_returns_the_pixels():
+    image = torch.rand(2, 3, 6, 9, dtype=torch.float64)
+    torch.testing.assert_close(sample_image(image, pixel_grid(2, 6, 9)), image)

@@ -31,6 +31,10 @@ HEIGHT, WIDTH, CYCLES, FRAMES = 32, 96, 3, 6
 REPLAY_ENVIRONMENTS = 2
 TOLERANCE = 1e-5
 LR = 1e-4
+# channels_last sums the convolutions in another order; over the 24 Adam steps of two scenes
+# the rounding grows to a few learning rates on the weights (measured: weights 3.6e-4, losses
+# 9.6e-5, poses 2.5e-6), as a sign flip of a near-zero gradient moves a weight by 2 LR.
+CHANNELS_LAST_TOLERANCE = 10 * LR
 
 
 def _scene(seed: int, environment: str = "toy", num_frames: int = FRAMES) -> ToyScene:
@@ -128,6 +132,8 @@ def test_fast_and_naive_paths_give_the_same_poses_losses_and_weights(name, optio
     if fast_strategy.updating_learners():
         assert len(fast[1]) == 2 * (FRAMES - 2)  # every frame from the third adapts
     atol = 0.0 if options == FastPathOptions() else TOLERANCE
+    if options.channels_last:
+        atol = CHANNELS_LAST_TOLERANCE
     _assert_same_results(fast_strategy, fast, naive_strategy, naive, atol)
 
 

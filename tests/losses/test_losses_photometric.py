@@ -1,9 +1,16 @@
 import math
 
+import pytest
 import torch
 import torch.nn.functional as F
+from kornia.metrics import ssim as kornia_ssim
 
 from continual_slam.losses import photometric_error, ssim_dissimilarity
+from continual_slam.losses.photometric import (
+    _gaussian_blur_3x3_adjoint,
+    gaussian_blur_3x3,
+    ssim_reference,
+)
 
 
 def windowed_dssim(x: torch.Tensor, y: torch.Tensor, window_1d: torch.Tensor) -> torch.Tensor:
@@ -84,3 +91,52 @@ def test_ssim_range_and_gradient():
     assert dissimilarity.min() >= 0 and dissimilarity.max() <= 1
     dissimilarity.mean().backward()
     assert torch.isfinite(y.grad).all() and y.grad.abs().sum() > 0
+
+
+def test_ssim_equals_kornia_window_3_without_epsilon():
+    for x, y in image_pairs().values():
+        expected = ((1 - kornia_ssim(x, y, 3, max_val=1.0, eps=0.0)) / 2).clamp(0, 1).mean(1, True)
+        torch.testing.assert_close(ssim_dissimilarity(x, y), expected, atol=1e-12, rtol=0)
+
+
+def test_closed_form_gradient_equals_autograd_of_the_formula():
+    # With a target that takes no gradient the closed-form backward runs; with one that does,
+    # autograd records the formula. The gradients w.r.t. the prediction must agree.
+    for x, y in image_pairs().values():
+        weights = torch.rand(x.shape[0], 1, *x.shape[2:], dtype=x.dtype)
+        closed_y = y.clone().requires_grad_(True)
+        (weights * ssim_dissimilarity(x, closed_y)).sum().backward()
+        traced_x, traced_y = x.clone().requires_grad_(True), y.clone().requires_grad_(True)
+        (weights * ssim_dissimilarity(traced_x, traced_y)).sum().backward()
+        torch.testing.assert_close(closed_y.grad, traced_y.grad, atol=1e-12, rtol=0)
+
+
+def test_closed_form_gradient_passes_gradcheck():
+    generator = torch.Generator().manual_seed(1)
+    x = torch.rand(1, 3, 5, 7, generator=generator, dtype=torch.float64)
+    y = torch.rand(1, 3, 5, 7, generator=generator, dtype=torch.float64, requires_grad=True)
+    reference = ssim_reference(x)
+    assert torch.autograd.gradcheck(lambda y: ssim_dissimilarity(x, y, reference), (y,))
+
+
+def test_blur_adjoint_satisfies_the_dot_product_identity():
+    # <blur(a), g> = <a, blur^T(g)> for every a and g, borders included.
+    generator = torch.Generator().manual_seed(2)
+    a = torch.rand(2, 3, 6, 8, generator=generator, dtype=torch.float64)
+    g = torch.rand(2, 3, 6, 8, generator=generator, dtype=torch.float64)
+    left = (gaussian_blur_3x3(a) * g).sum()
+    right = (a * _gaussian_blur_3x3_adjoint(g, a)).sum()
+    torch.testing.assert_close(left, right, atol=1e-12, rtol=0)
+    # A constant image stays constant (weights sum to 1, reflected borders).
+    flat = torch.full((1, 1, 4, 5), 0.3, dtype=torch.float64)
+    torch.testing.assert_close(gaussian_blur_3x3(flat), flat)
+
+
+def test_shared_reference_gives_the_same_error():
+    x, y = image_pairs()["noisy"]
+    reference = ssim_reference(x)
+    torch.testing.assert_close(
+        photometric_error(x, y, reference=reference), photometric_error(x, y)
+    )
+    with pytest.raises(ValueError, match="reference of shape"):
+        ssim_dissimilarity(x[:1], y[:1], reference)

@@ -5,7 +5,9 @@ from continual_slam.geometry.projection import (
     disparity_to_depth,
     pixels_to_grid,
     project,
+    reproject,
     rescale_intrinsics,
+    sample_image,
     warp_image,
 )
 from continual_slam.geometry.transforms import (
@@ -25,7 +27,9 @@ __all__ = [
     "pixels_to_grid",
     "pose_vector_to_transform",
     "project",
+    "reproject",
     "rescale_intrinsics",
+    "sample_image",
     "transform_to_pose_vector",
     "warp_image",
 ]

@@ -13,7 +13,6 @@ import torch.nn.functional as F
 from kornia.geometry.camera import project_points
 from kornia.geometry.conversions import convert_points_to_homogeneous
 from kornia.geometry.grid import create_meshgrid
-from kornia.geometry.linalg import transform_points
 
 
 def backproject(depth: torch.Tensor, K_inv: torch.Tensor) -> torch.Tensor:
@@ -75,6 +74,66 @@ def pixels_to_grid(pixels: torch.Tensor, height: int, width: int) -> torch.Tenso
     return (2.0 * pixels + 1.0) / size - 1.0
 
 
+def reproject(
+    depth_target: torch.Tensor,
+    T_source_target: torch.Tensor,
+    K: torch.Tensor,
+    eps: float = 1e-7,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Where every target pixel, at its depth, lands in the source image.
+
+    ``z_s [u_s, v_s, 1]^T = K (R d K^-1 [u, v, 1]^T + t)`` with ``(R, t) = T_source_target``,
+    evaluated as ``d (K R K^-1) [u, v, 1]^T + K t``: one 3x3 product per sample on the pixel
+    grid instead of back-projecting, transforming and projecting in turn. The source depth is
+    clamped to at least ``eps`` before the division, as in :func:`project`.
+
+    Args:
+        depth_target: (B, 1, H, W) target z-depth in metres.
+        T_source_target: (B, 4, 4) maps target-frame points to the source frame.
+        K: (B, 3, 3) intrinsics at (H, W).
+        eps: smallest depth used in the division.
+
+    Returns:
+        pixels (B, H, W, 2) source pixel coordinates (u, v), and depth_source (B, H, W).
+    """
+    batch, _, height, width = depth_target.shape
+    if depth_target.shape[1] != 1:
+        raise ValueError(f"depth_target must be (B, 1, H, W), got {tuple(depth_target.shape)}")
+    homography = K @ T_source_target[:, :3, :3] @ torch.linalg.inv(K)
+    offset = (K @ T_source_target[:, :3, 3:]).transpose(-1, -2)
+    pixels = create_meshgrid(
+        height, width, normalized_coordinates=False, device=K.device, dtype=K.dtype
+    )
+    pixels_h = convert_points_to_homogeneous(pixels).reshape(1, height * width, 3)
+    depth = depth_target.reshape(batch, height * width, 1)
+    points = torch.addcmul(offset, pixels_h @ homography.transpose(-1, -2), depth)
+    depth_source = points[..., 2:]
+    pixels_source = points[..., :2] / depth_source.clamp(min=eps)
+    return (
+        pixels_source.reshape(batch, height, width, 2),
+        depth_source.reshape(batch, height, width),
+    )
+
+
+def sample_image(image: torch.Tensor, pixels: torch.Tensor) -> torch.Tensor:
+    """Bilinear samples of `image` at pixel coordinates, border padding (as in Monodepth2).
+
+    Args:
+        image: (B, C, H, W).
+        pixels: (B, H_out, W_out, 2) pixel coordinates (u, v) in `image`.
+
+    Returns:
+        (B, C, H_out, W_out).
+    """
+    height, width = image.shape[-2:]
+    # grid_sample's CPU backward kernel indexes out of bounds on NaN coordinates and crashes
+    # the process (a segmentation fault, seen with torch 2.14). Non-finite coordinates become an
+    # off-image value instead; beyond [-1, 1] border padding samples the edge whatever the
+    # value, so the clamp changes no finite result.
+    grid = torch.nan_to_num(pixels_to_grid(pixels, height, width), nan=2.0).clamp(-2.0, 2.0)
+    return F.grid_sample(image, grid, mode="bilinear", padding_mode="border", align_corners=False)
+
+
 def warp_image(
     image_source: torch.Tensor,
     depth_target: torch.Tensor,
@@ -83,9 +142,9 @@ def warp_image(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Reconstruct the target view by sampling the source image (inverse warping).
 
-    Target pixels are back-projected with their depth, moved into the source frame with
-    ``T_source_target`` and projected with ``K``; the source is sampled bilinearly with border
-    padding, as Monodepth2 does.
+    Target pixels are moved into the source view with their depth and ``T_source_target``
+    (:func:`reproject`) and the source is sampled there bilinearly with border padding
+    (:func:`sample_image`).
 
     Args:
         image_source: (B, C, H, W) source image.
@@ -103,27 +162,12 @@ def warp_image(
             f"depth_target {tuple(depth_target.shape)} must be (B, 1, H, W) matching "
             f"image_source {tuple(image_source.shape)}"
         )
-    points_target = backproject(depth_target, torch.linalg.inv(K))
-    points_source = transform_points(
-        T_source_target, points_target.reshape(batch, height * width, 3)
-    ).reshape(batch, height, width, 3)
-    pixels = project(points_source, K)
-    # grid_sample's CPU backward kernel indexes out of bounds on NaN coordinates and crashes
-    # the process (a segmentation fault, seen with torch 2.14). Non-finite coordinates become an
-    # off-image value instead (those pixels are also flagged invalid below); beyond [-1, 1] border
-    # padding samples the edge whatever the value, so the clamp changes no finite result.
-    grid = torch.nan_to_num(pixels_to_grid(pixels, height, width), nan=2.0).clamp(-2.0, 2.0)
-    warped = F.grid_sample(
-        image_source,
-        grid,
-        mode="bilinear",
-        padding_mode="border",
-        align_corners=False,
-    )
+    pixels, depth_source = reproject(depth_target, T_source_target, K)
+    warped = sample_image(image_source, pixels)
     u, v = pixels.unbind(-1)
     valid = (
         torch.isfinite(pixels).all(dim=-1)
-        & (points_source[..., 2] > 0)
+        & (depth_source > 0)
         & (u >= -0.5)
         & (u <= width - 0.5)
         & (v >= -0.5)

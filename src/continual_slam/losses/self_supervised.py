@@ -8,8 +8,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from continual_slam.geometry import disparity_to_depth, warp_image
-from continual_slam.losses.photometric import photometric_error
+from continual_slam.geometry import disparity_to_depth, reproject, sample_image
+from continual_slam.losses.photometric import photometric_error, ssim_reference
 from continual_slam.losses.reprojection import min_reprojection_loss
 from continual_slam.losses.smoothness import edge_aware_smoothness
 from continual_slam.losses.velocity import velocity_loss
@@ -59,7 +59,10 @@ def identity_reprojection_errors(
     Returns:
         (B, S, H, W) errors.
     """
-    return torch.cat([photometric_error(target, source, ssim_weight) for source in sources], dim=1)
+    reference = ssim_reference(target)
+    return torch.cat(
+        [photometric_error(target, source, ssim_weight, reference) for source in sources], dim=1
+    )
 
 
 class SelfSupervisedLoss(nn.Module):
@@ -149,6 +152,7 @@ class SelfSupervisedLoss(nn.Module):
             identity_errors = None
         elif identity_errors is None:
             identity_errors = identity_reprojection_errors(target, sources, self.ssim_weight)
+        reference = ssim_reference(target)
 
         photometric = target.new_zeros(target.shape[0])
         smoothness = target.new_zeros(target.shape[0])
@@ -164,8 +168,8 @@ class SelfSupervisedLoss(nn.Module):
             depth = disparity_to_depth(disparity_full, self.min_depth, self.max_depth)
             errors = []
             for source, transform in zip(sources, T_source_target, strict=True):
-                warped, _ = warp_image(source, depth, transform, K)
-                errors.append(photometric_error(target, warped, self.ssim_weight))
+                warped = sample_image(source, reproject(depth, transform, K)[0])
+                errors.append(photometric_error(target, warped, self.ssim_weight, reference))
                 if scale == 0:
                     warped_scale0.append(warped.detach())
             loss, automask = min_reprojection_loss(
