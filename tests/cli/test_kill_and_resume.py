@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from tests.testing.state import assert_same_state
 
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, load_run_state
@@ -96,6 +97,9 @@ def _finish(repo_root: Path, run_dir: Path) -> str:
     return result.stdout + result.stderr
 
 
+# About 140 s on the 2-core machine: slow, to keep the default suite under 15 minutes;
+# tests/cli/test_adapt_run.py's killed-run test covers resuming in the default suite.
+@pytest.mark.slow
 def test_a_run_killed_inside_and_between_scenes_resumes_to_the_same_end(repo_root, tmp_path):
     reference = tmp_path / "reference"
     _finish(repo_root, reference)

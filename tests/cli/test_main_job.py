@@ -8,6 +8,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 STREAM = [
     "00_kitti_like_kitti_like_00",
     "01_robotcar_like_robotcar_like_00",
@@ -15,6 +17,9 @@ STREAM = [
 ]
 
 
+# About 140 s on the 2-core machine: slow, to keep the default suite under 15 minutes; the
+# one-scene runs of tests/cli/test_adapt_run.py cover the deployment job in the default suite.
+@pytest.mark.slow
 def test_smoke_multirun_pretrains_once_and_deploys_every_strategy_over_the_stream(
     repo_root, tmp_path
 ):
