@@ -9,7 +9,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from continual_slam.geometry import disparity_to_depth, reproject, sample_image
-from continual_slam.losses.photometric import photometric_error, ssim_reference
+from continual_slam.losses.photometric import (
+    SSIMReference,
+    photometric_error,
+    ssim_reference,
+)
 from continual_slam.losses.reprojection import min_reprojection_loss
 from continual_slam.losses.smoothness import edge_aware_smoothness
 from continual_slam.losses.velocity import velocity_loss
@@ -44,7 +48,10 @@ class LossTerms:
 
 
 def identity_reprojection_errors(
-    target: torch.Tensor, sources: list[torch.Tensor], ssim_weight: float = 0.85
+    target: torch.Tensor,
+    sources: list[torch.Tensor],
+    ssim_weight: float = 0.85,
+    reference: SSIMReference | None = None,
 ) -> torch.Tensor:
     """Photometric error of each unwarped source against the target (for auto-masking).
 
@@ -55,11 +62,13 @@ def identity_reprojection_errors(
         target: (B, 3, H, W) target image.
         sources: S source images, each (B, 3, H, W).
         ssim_weight: weight of the SSIM term.
+        reference: ``ssim_reference(target)`` when the caller has it; computed here when None.
 
     Returns:
         (B, S, H, W) errors.
     """
-    reference = ssim_reference(target)
+    if reference is None:
+        reference = ssim_reference(target)
     return torch.cat(
         [photometric_error(target, source, ssim_weight, reference) for source in sources], dim=1
     )
@@ -148,11 +157,13 @@ class SelfSupervisedLoss(nn.Module):
         if len(sources) != len(T_source_target):
             raise ValueError(f"got {len(sources)} sources but {len(T_source_target)} transforms")
         height, width = target.shape[-2:]
+        reference = ssim_reference(target)
         if not self.automask:
             identity_errors = None
         elif identity_errors is None:
-            identity_errors = identity_reprojection_errors(target, sources, self.ssim_weight)
-        reference = ssim_reference(target)
+            identity_errors = identity_reprojection_errors(
+                target, sources, self.ssim_weight, reference
+            )
 
         photometric = target.new_zeros(target.shape[0])
         smoothness = target.new_zeros(target.shape[0])
