@@ -11,7 +11,9 @@ from continual_slam.geometry import (
     pixels_to_grid,
     project,
     reproject,
+    reproject_to_grid,
     rescale_intrinsics,
+    sample_grid,
     sample_image,
     warp_image,
 )
@@ -264,3 +266,62 @@ def test_reproject_equals_backproject_transform_project():
 def test_sample_image_at_pixel_centres_returns_the_pixels():
     image = torch.rand(2, 3, 6, 9, dtype=torch.float64)
     torch.testing.assert_close(sample_image(image, pixel_grid(2, 6, 9)), image)
+
+
+def random_motion(batch: int, generator, dtype=torch.float64) -> torch.Tensor:
+    """(B, 4, 4) rigid transforms with rotations of about 0.2 rad and translations of 0.5 m."""
+    T = torch.eye(4, dtype=dtype).repeat(batch, 1, 1)
+    T[:, :3, :3] = axis_angle_to_matrix(
+        0.2 * torch.randn(batch, 3, generator=generator, dtype=dtype)
+    )
+    T[:, :3, 3] = 0.5 * torch.randn(batch, 3, generator=generator, dtype=dtype)
+    return T
+
+
+def traced_grid(depth, T_source_target, K):
+    """What reproject_to_grid replaces, step by step (autograd records every step)."""
+    height, width = depth.shape[-2:]
+    grid = pixels_to_grid(reproject(depth, T_source_target, K)[0], height, width)
+    return torch.nan_to_num(grid, nan=2.0).clamp(-2.0, 2.0)
+
+
+def test_reproject_to_grid_equals_the_normalised_pixels_and_their_gradient():
+    # Some points land behind the source camera (the depth clamp) and many outside the image
+    # (the [-2, 2] clamp), so every branch of the closed-form gradient is exercised.
+    height, width = 11, 17
+    generator = torch.Generator().manual_seed(4)
+    K = random_intrinsics(3, height, width, generator)
+    depth = 0.5 + 20.0 * torch.rand(3, 1, height, width, generator=generator, dtype=torch.float64)
+    T_source_target = random_motion(3, generator)
+    T_source_target[0, 2, 3] = -8.0  # a large backward step: many points behind the camera
+    weights = torch.randn(3, height, width, 2, generator=generator, dtype=torch.float64)
+    grads = []
+    for grid_fn in (reproject_to_grid, traced_grid):
+        inputs = (depth.clone().requires_grad_(), T_source_target.clone().requires_grad_())
+        grid = grid_fn(inputs[0], inputs[1], K)
+        grads.append((grid, *torch.autograd.grad((grid * weights).sum(), inputs)))
+    closed, traced = grads
+    clamped = traced[0].abs() == 2.0
+    assert 0.05 < clamped.float().mean() < 0.95
+    for got, expected in zip(closed, traced, strict=True):
+        torch.testing.assert_close(got, expected, atol=1e-10, rtol=1e-10)
+
+
+def test_reproject_to_grid_passes_gradcheck():
+    generator = torch.Generator().manual_seed(5)
+    K = random_intrinsics(2, 4, 5, generator)
+    depth = 1.0 + 5.0 * torch.rand(2, 1, 4, 5, generator=generator, dtype=torch.float64)
+    T_source_target = random_motion(2, generator)
+    assert torch.autograd.gradcheck(
+        lambda d, T: reproject_to_grid(d, T, K),
+        (depth.requires_grad_(), T_source_target.requires_grad_()),
+    )
+
+
+def test_reproject_to_grid_at_the_identity_samples_the_image_itself():
+    generator = torch.Generator().manual_seed(6)
+    K = random_intrinsics(2, 6, 9, generator)
+    image = torch.rand(2, 3, 6, 9, generator=generator, dtype=torch.float64)
+    depth = 1.0 + torch.rand(2, 1, 6, 9, generator=generator, dtype=torch.float64)
+    grid = reproject_to_grid(depth, torch.eye(4, dtype=torch.float64).repeat(2, 1, 1), K)
+    torch.testing.assert_close(sample_grid(image, grid), image, atol=1e-12, rtol=0)

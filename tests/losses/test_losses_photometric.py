@@ -1,5 +1,6 @@
 import math
 
+import kornia
 import pytest
 import torch
 import torch.nn.functional as F
@@ -120,16 +121,26 @@ def test_closed_form_gradient_passes_gradcheck():
 
 
 def test_blur_adjoint_satisfies_the_dot_product_identity():
-    # <blur(a), g> = <a, blur^T(g)> for every a and g, borders included.
+    # <blur(a), g> = <a, blur^T(g)> for every a and g, borders included (sides of 2 and 3 are
+    # all border).
     generator = torch.Generator().manual_seed(2)
-    a = torch.rand(2, 3, 6, 8, generator=generator, dtype=torch.float64)
-    g = torch.rand(2, 3, 6, 8, generator=generator, dtype=torch.float64)
-    left = (gaussian_blur_3x3(a) * g).sum()
-    right = (a * _gaussian_blur_3x3_adjoint(g, a)).sum()
-    torch.testing.assert_close(left, right, atol=1e-12, rtol=0)
+    for shape in [(2, 3, 6, 8), (1, 2, 2, 3), (1, 1, 3, 2)]:
+        a = torch.rand(*shape, generator=generator, dtype=torch.float64)
+        g = torch.rand(*shape, generator=generator, dtype=torch.float64)
+        left = (gaussian_blur_3x3(a) * g).sum()
+        right = (a * _gaussian_blur_3x3_adjoint(g)).sum()
+        torch.testing.assert_close(left, right, atol=1e-12, rtol=0)
     # A constant image stays constant (weights sum to 1, reflected borders).
     flat = torch.full((1, 1, 4, 5), 0.3, dtype=torch.float64)
     torch.testing.assert_close(gaussian_blur_3x3(flat), flat)
+
+
+def test_blur_equals_reflection_padded_gaussian_convolution():
+    image = torch.rand(2, 3, 5, 7, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    expected = kornia.filters.gaussian_blur2d(image, (3, 3), (1.5, 1.5), border_type="reflect")
+    torch.testing.assert_close(gaussian_blur_3x3(image), expected, atol=1e-12, rtol=0)
+    with pytest.raises(ValueError, match="H and W >= 2"):
+        gaussian_blur_3x3(torch.rand(1, 1, 1, 4))
 
 
 def test_shared_reference_gives_the_same_error():

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F
 
 #: per-axis weights of the 3x3 Gaussian window (sigma 1.5): side, centre, side
 _SIDE_RAW = math.exp(-1.0 / (2.0 * 1.5**2))
@@ -30,15 +29,26 @@ _C1 = 0.01**2
 _C2 = 0.03**2
 
 
-def _valid_blur(padded: torch.Tensor) -> torch.Tensor:
-    """The 3x3 window's weighted sums where it fits: (B, C, H + 2, W + 2) -> (B, C, H, W).
+def _window_pass(image: torch.Tensor, dim: int, adjoint: bool) -> torch.Tensor:
+    """The 3-tap window along `dim` (-2 or -1) of (B, C, H, W), borders reflected.
 
-    In place on its own intermediates: a fresh full-size tensor costs more here than the
+    Inside, ``centre x[i] + side (x[i-1] + x[i+1])``; at a border the missing neighbour is the
+    reflected one, ``x[1]`` for ``x[-1]``, which adds ``side x[1]`` to output 0. The adjoint
+    (the pass is linear, so its gradient) adds ``side g[0]`` to output 1 instead. Both write
+    into one fresh tensor, no padded copy: a fresh full-size tensor costs more here than the
     arithmetic on it.
     """
-    rows = torch.add(padded[:, :, :-2], padded[:, :, 2:]).mul_(_SIDE)
-    rows.add_(padded[:, :, 1:-1], alpha=_CENTRE)
-    return torch.add(rows[..., :-2], rows[..., 2:]).mul_(_SIDE).add_(rows[..., 1:-1], alpha=_CENTRE)
+    size = image.shape[dim]
+    out = torch.mul(image, _CENTRE)
+    out.narrow(dim, 1, size - 1).add_(image.narrow(dim, 0, size - 1), alpha=_SIDE)
+    out.narrow(dim, 0, size - 1).add_(image.narrow(dim, 1, size - 1), alpha=_SIDE)
+    if adjoint:
+        out.narrow(dim, 1, 1).add_(image.narrow(dim, 0, 1), alpha=_SIDE)
+        out.narrow(dim, size - 2, 1).add_(image.narrow(dim, size - 1, 1), alpha=_SIDE)
+    else:
+        out.narrow(dim, 0, 1).add_(image.narrow(dim, 1, 1), alpha=_SIDE)
+        out.narrow(dim, size - 1, 1).add_(image.narrow(dim, size - 2, 1), alpha=_SIDE)
+    return out
 
 
 def gaussian_blur_3x3(image: torch.Tensor) -> torch.Tensor:
@@ -50,14 +60,14 @@ def gaussian_blur_3x3(image: torch.Tensor) -> torch.Tensor:
     Returns:
         (B, C, H, W).
     """
-    return _valid_blur(F.pad(image, (1, 1, 1, 1), mode="reflect"))
+    if min(image.shape[-2:]) < 2:
+        raise ValueError(f"the 3x3 window needs H and W >= 2, got {tuple(image.shape)}")
+    return _window_pass(_window_pass(image, -2, adjoint=False), -1, adjoint=False)
 
 
-def _gaussian_blur_3x3_adjoint(grad: torch.Tensor, image: torch.Tensor) -> torch.Tensor:
-    """The gradient w.r.t. `image` of ``sum(grad * gaussian_blur_3x3(image))``: the window (it
-    is symmetric) over the zero-extended gradient, then the reflected borders folded back."""
-    padded_grad = _valid_blur(F.pad(grad, (2, 2, 2, 2)))
-    return torch.ops.aten.reflection_pad2d_backward(padded_grad, image, [1, 1, 1, 1])
+def _gaussian_blur_3x3_adjoint(grad: torch.Tensor) -> torch.Tensor:
+    """The gradient w.r.t. the image of ``sum(grad * gaussian_blur_3x3(image))``, (B, C, H, W)."""
+    return _window_pass(_window_pass(grad, -1, adjoint=True), -2, adjoint=True)
 
 
 @dataclass(frozen=True)
@@ -131,9 +141,9 @@ class _SSIMDissimilarity(torch.autograd.Function):
         # a1, b1 hold mean_y; b2 holds E[y^2] - mean_y^2; a2 holds 2 (E[xy] - mean_x mean_y)
         grad_mean_y = grad_a1.sub_(grad_a2).mul_(mean_x)
         grad_mean_y.add_(grad_b1.sub_(grad_b2).mul_(mean_y)).mul_(2.0)
-        grad_y = _gaussian_blur_3x3_adjoint(grad_mean_y, y)
-        grad_y.addcmul_(y, _gaussian_blur_3x3_adjoint(grad_b2, y), value=2.0)
-        grad_y.addcmul_(x, _gaussian_blur_3x3_adjoint(grad_a2, y), value=2.0)
+        grad_y = _gaussian_blur_3x3_adjoint(grad_mean_y)
+        grad_y.addcmul_(y, _gaussian_blur_3x3_adjoint(grad_b2), value=2.0)
+        grad_y.addcmul_(x, _gaussian_blur_3x3_adjoint(grad_a2), value=2.0)
         return None, None, None, grad_y
 
 

@@ -8,7 +8,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from continual_slam.geometry import disparity_to_depth, reproject, sample_image
+from continual_slam.geometry import disparity_to_depth, reproject_to_grid, sample_grid
 from continual_slam.losses.photometric import (
     SSIMReference,
     photometric_error,
@@ -179,7 +179,7 @@ class SelfSupervisedLoss(nn.Module):
             depth = disparity_to_depth(disparity_full, self.min_depth, self.max_depth)
             errors = []
             for source, transform in zip(sources, T_source_target, strict=True):
-                warped = sample_image(source, reproject(depth, transform, K)[0])
+                warped = sample_grid(source, reproject_to_grid(depth, transform, K))
                 errors.append(photometric_error(target, warped, self.ssim_weight, reference))
                 if scale == 0:
                     warped_scale0.append(warped.detach())
