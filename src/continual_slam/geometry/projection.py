@@ -74,6 +74,27 @@ def pixels_to_grid(pixels: torch.Tensor, height: int, width: int) -> torch.Tenso
     return (2.0 * pixels + 1.0) / size - 1.0
 
 
+def _folded_warp(
+    depth_target: torch.Tensor, T_source_target: torch.Tensor, K: torch.Tensor, K_out: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The pieces of ``d (K_out R K^-1) [u, v, 1]^T + K_out t`` for every target pixel.
+
+    Returns:
+        depth (B, H*W), homography (B, 3, 3) ``K_out R K^-1``, offset (B, 1, 3) ``(K_out t)^T``
+        and the target pixels (H*W, 3) ``[u, v, 1]``.
+    """
+    batch, _, height, width = depth_target.shape
+    if depth_target.shape[1] != 1:
+        raise ValueError(f"depth_target must be (B, 1, H, W), got {tuple(depth_target.shape)}")
+    homography = K_out @ T_source_target[:, :3, :3] @ torch.linalg.inv(K)
+    offset = (K_out @ T_source_target[:, :3, 3:]).transpose(-1, -2)
+    pixels = create_meshgrid(
+        height, width, normalized_coordinates=False, device=K.device, dtype=K.dtype
+    )
+    pixels_h = convert_points_to_homogeneous(pixels).reshape(height * width, 3)
+    return depth_target.reshape(batch, height * width), homography, offset, pixels_h
+
+
 def reproject(
     depth_target: torch.Tensor,
     T_source_target: torch.Tensor,
@@ -97,16 +118,8 @@ def reproject(
         pixels (B, H, W, 2) source pixel coordinates (u, v), and depth_source (B, H, W).
     """
     batch, _, height, width = depth_target.shape
-    if depth_target.shape[1] != 1:
-        raise ValueError(f"depth_target must be (B, 1, H, W), got {tuple(depth_target.shape)}")
-    homography = K @ T_source_target[:, :3, :3] @ torch.linalg.inv(K)
-    offset = (K @ T_source_target[:, :3, 3:]).transpose(-1, -2)
-    pixels = create_meshgrid(
-        height, width, normalized_coordinates=False, device=K.device, dtype=K.dtype
-    )
-    pixels_h = convert_points_to_homogeneous(pixels).reshape(1, height * width, 3)
-    depth = depth_target.reshape(batch, height * width, 1)
-    points = torch.addcmul(offset, pixels_h @ homography.transpose(-1, -2), depth)
+    depth, homography, offset, pixels_h = _folded_warp(depth_target, T_source_target, K, K)
+    points = torch.addcmul(offset, pixels_h @ homography.transpose(-1, -2), depth.unsqueeze(-1))
     depth_source = points[..., 2:]
     pixels_source = points[..., :2] / depth_source.clamp(min=eps)
     return (
@@ -174,19 +187,11 @@ def reproject_to_grid(
         (B, H, W, 2) normalised source coordinates (x, y) for ``grid_sample``.
     """
     batch, _, height, width = depth_target.shape
-    if depth_target.shape[1] != 1:
-        raise ValueError(f"depth_target must be (B, 1, H, W), got {tuple(depth_target.shape)}")
     # x_grid = (2 u + 1) / W - 1: the scale folded into K, the shift added after the division
     # (so that a point clamped behind the camera lands where reproject's pixels would).
     K_grid = K.new_tensor([2.0 / width, 2.0 / height, 1.0])[:, None] * K
     centre = K.new_tensor([1.0 / width - 1.0, 1.0 / height - 1.0])
-    homography = K_grid @ T_source_target[:, :3, :3] @ torch.linalg.inv(K)
-    offset = (K_grid @ T_source_target[:, :3, 3:]).transpose(-1, -2)
-    pixels = create_meshgrid(
-        height, width, normalized_coordinates=False, device=K.device, dtype=K.dtype
-    )
-    pixels_h = convert_points_to_homogeneous(pixels).reshape(height * width, 3)
-    depth = depth_target.reshape(batch, height * width)
+    depth, homography, offset, pixels_h = _folded_warp(depth_target, T_source_target, K, K_grid)
     grid = _PointsToGrid.apply(depth, homography, offset, centre, pixels_h, eps)
     return grid.reshape(batch, height, width, 2)
 
