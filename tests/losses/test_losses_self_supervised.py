@@ -79,6 +79,18 @@ def test_true_geometry_beats_a_wrong_pose(plane_scene, rigid_transform):
     )  # the true warp beats the unwarped sources almost everywhere
 
 
+def test_velocity_sum_reduction_doubles_the_term(plane_scene, rigid_transform):
+    scene = plane_scene(32, 96, batch=1)
+    target, depth, sources, transforms, translations = triplet(scene, rigid_transform, 1)
+    distances = translations.norm(dim=-1) + torch.tensor([[0.1, 0.2]], dtype=torch.float64)
+    args = (target, sources, transforms, disparity_pyramid(depth), scene.K, distances, translations)
+    mean = SelfSupervisedLoss(min_depth=MIN_DEPTH)(*args).velocity
+    summed = SelfSupervisedLoss(min_depth=MIN_DEPTH, velocity_reduction="sum")(*args).velocity
+    torch.testing.assert_close(summed, 2 * mean)
+    with pytest.raises(ValueError, match="velocity_reduction"):
+        SelfSupervisedLoss(velocity_reduction="median")
+
+
 def test_terms_are_consistent(plane_scene, rigid_transform):
     scene = plane_scene(32, 96, batch=3)
     target, depth, sources, transforms, translations = triplet(scene, rigid_transform, 3)
@@ -92,7 +104,8 @@ def test_terms_are_consistent(plane_scene, rigid_transform):
     torch.testing.assert_close(
         terms.total, terms.photometric + 1e-3 * terms.smoothness + 0.05 * terms.velocity
     )
-    torch.testing.assert_close(terms.velocity, torch.tensor(0.3, dtype=torch.float64))
+    # Per sample (0.1 + 0.2) / 2: the mean over the two sources, as the authors reduce it.
+    torch.testing.assert_close(terms.velocity, torch.tensor(0.15, dtype=torch.float64))
     assert len(terms.warped) == 2
     assert all(w.shape == (3, 3, 32, 96) and not w.requires_grad for w in terms.warped)
     assert 0.0 <= terms.automask_fraction <= 1.0

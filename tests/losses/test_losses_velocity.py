@@ -9,13 +9,24 @@ def test_zero_when_norm_equals_distance():
     assert velocity_loss(translations, torch.tensor([[5.0, 1.0]])).item() == 0.0
 
 
-def test_sum_of_absolute_differences_over_sources():
-    translations = torch.tensor(
-        [[[3.0, 0.0, 4.0], [0.0, 0.0, 1.0]], [[0.0, 0.0, 2.0], [1.0, 0, 0]]]
-    )
-    distances = torch.tensor([[4.0, 1.5], [2.0, 0.25]])
-    loss = velocity_loss(translations, distances)
+TRANSLATIONS = torch.tensor([[[3.0, 0.0, 4.0], [0.0, 0.0, 1.0]], [[0.0, 0.0, 2.0], [1.0, 0, 0]]])
+DISTANCES = torch.tensor([[4.0, 1.5], [2.0, 0.25]])
+
+
+def test_mean_of_absolute_differences_over_sources_by_default():
+    # The authors' reduction: the per-source terms divided by the number of sources.
+    loss = velocity_loss(TRANSLATIONS, DISTANCES)
+    torch.testing.assert_close(loss, torch.tensor([(1.0 + 0.5) / 2, (0.0 + 0.75) / 2]))
+
+
+def test_sum_reduction_adds_the_sources():
+    loss = velocity_loss(TRANSLATIONS, DISTANCES, reduction="sum")
     torch.testing.assert_close(loss, torch.tensor([1.0 + 0.5, 0.0 + 0.75]))
+
+
+def test_unknown_reduction_raises():
+    with pytest.raises(ValueError, match="velocity reduction"):
+        velocity_loss(TRANSLATIONS, DISTANCES, reduction="max")
 
 
 def test_gradient_points_along_translation():

@@ -144,7 +144,8 @@ def source_nets():
 
 
 def _clslam_layout(reference):
-    """The authors' release layout, keys written out from the naming rules."""
+    """The authors' release layout, keys written out from the naming rules (built by the
+    authors' own code in tests/networks/test_clslam_release.py)."""
 
     def encoder(ref):
         state = {f"resnet.{k}": v for k, v in ref.encoder.state_dict().items()}
@@ -172,6 +173,13 @@ def _clslam_layout(reference):
     ]:
         pose[f"{name}.weight"] = reference["pose"].convs[key].weight.detach()
         pose[f"{name}.bias"] = reference["pose"].convs[key].bias.detach()
+    # The release predicts two frames (num_frames_to_predict_for=2): channels 6-11 of pose_2
+    # exist but are never read; random values here, so reading them would show.
+    second_frame = torch.Generator().manual_seed(7)
+    for param in ("weight", "bias"):
+        first = pose[f"pose_2.{param}"]
+        second = torch.randn(first.shape, generator=second_frame) * 0.05
+        pose[f"pose_2.{param}"] = torch.cat([first, second])
     return {
         "depth_encoder.pth": encoder(reference["encoder"]),
         "depth_decoder.pth": decoder,

@@ -16,7 +16,7 @@ from continual_slam.losses.photometric import (
 )
 from continual_slam.losses.reprojection import min_reprojection_loss
 from continual_slam.losses.smoothness import edge_aware_smoothness
-from continual_slam.losses.velocity import velocity_loss
+from continual_slam.losses.velocity import VELOCITY_REDUCTIONS, VelocityReduction, velocity_loss
 
 
 @dataclass
@@ -80,7 +80,9 @@ class SelfSupervisedLoss(nn.Module):
     Per scale the disparity is upsampled to full resolution, converted to depth and used to warp
     every full-resolution source into the target; the auto-masked minimum reprojection loss is
     added to ``smoothness_weight / 2**s`` times the smoothness of the scale's own disparity. The
-    scales are averaged and ``velocity_weight`` times the velocity loss is added.
+    scales are averaged and ``velocity_weight`` times the velocity loss is added; the velocity
+    loss averages its per-source terms (``velocity_reduction="mean"``, the authors' code; ``"sum"``
+    doubles its weight for a triplet, see :func:`velocity_loss`).
 
     Pixels whose warp leaves the source image are not masked (border padding, as in Monodepth2);
     the per-pixel minimum over sources mostly picks a source that sees them.
@@ -102,8 +104,14 @@ class SelfSupervisedLoss(nn.Module):
         max_depth: float | None = None,
         identity_noise_std: float = 1e-5,
         scales: list[int] | None = None,
+        velocity_reduction: VelocityReduction = "mean",
     ) -> None:
         super().__init__()
+        if velocity_reduction not in VELOCITY_REDUCTIONS:
+            raise ValueError(
+                f"velocity_reduction must be one of {VELOCITY_REDUCTIONS}, "
+                f"got {velocity_reduction!r}"
+            )
         self.scales = list(range(num_scales)) if scales is None else [int(s) for s in scales]
         if not self.scales or any(not 0 <= s < num_scales for s in self.scales):
             raise ValueError(
@@ -114,6 +122,7 @@ class SelfSupervisedLoss(nn.Module):
         self.ssim_weight = ssim_weight
         self.smoothness_weight = smoothness_weight
         self.velocity_weight = velocity_weight
+        self.velocity_reduction = velocity_reduction
         self.automask = automask
         self.num_scales = num_scales
         self.min_depth = min_depth
@@ -196,7 +205,7 @@ class SelfSupervisedLoss(nn.Module):
 
         photometric = photometric / len(self.scales)
         smoothness = smoothness / len(self.scales)
-        velocity = velocity_loss(translations, distances_m)
+        velocity = velocity_loss(translations, distances_m, self.velocity_reduction)
         total_per_sample = (
             photometric + self.smoothness_weight * smoothness + self.velocity_weight * velocity
         )

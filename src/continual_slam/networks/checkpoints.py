@@ -107,13 +107,24 @@ def load_state_dict_strict(
     module.load_state_dict(_match_state_dict(module, state_dict, source, rename), strict=True)
 
 
-def _load_files(folder: str | Path, layout: list[tuple[str, nn.Module, Rename, set[str]]]) -> None:
-    """Read and check every (file name, module, rename, ignored keys) entry, then load them all."""
+Adapt = Callable[[dict[str, Any], Path], dict[str, Any]]
+
+
+def _unchanged(state: dict[str, Any], path: Path) -> dict[str, Any]:
+    return state
+
+
+def _load_files(
+    folder: str | Path, layout: list[tuple[str, nn.Module, Rename, set[str], Adapt]]
+) -> None:
+    """Read and check every (file name, module, rename, ignored keys, adapt) entry, then load
+    them all. ``adapt`` turns the file's state dict into the module's layout (or raises)."""
     folder = Path(folder)
     matched = []
-    for filename, module, rename, ignored in layout:
+    for filename, module, rename, ignored, adapt in layout:
         path = folder / filename
         state = {k: v for k, v in read_state_dict(path).items() if k not in ignored}
+        state = adapt(state, path)
         matched.append((module, _match_state_dict(module, state, str(path), rename)))
     for module, state in matched:
         module.load_state_dict(state, strict=True)
@@ -122,37 +133,98 @@ def _load_files(folder: str | Path, layout: list[tuple[str, nn.Module, Rename, s
 # --- CL-SLAM (authors' release): encoders under "resnet.", decoders with named submodules. ---
 
 _CLSLAM_ENCODER_JUNK = {"height", "width", "resnet.fc.weight", "resnet.fc.bias"}
+# The authors build their pose decoder with num_frames_to_predict_for=2, so its last 1x1
+# convolution has 2 x 6 output channels; their code only ever reads the first frame's 6
+# (axis_angle[:, 0], translation[:, 0]), which are this project's 6.
+CLSLAM_POSE_FRAMES = 2
+_POSE_VALUES = 6
 
 
 def _clslam_depth_decoder_key(key: str) -> str:
     return key.removeprefix("convs.")
 
 
+def _clslam_pose_decoder_from_release(state: dict[str, Any], path: Path) -> dict[str, Any]:
+    """Keep channels 0-5 of the release's 12-channel ``pose_2``, after checking it has 12."""
+    channels = CLSLAM_POSE_FRAMES * _POSE_VALUES
+    state = dict(state)
+    for key in ("pose_2.weight", "pose_2.bias"):
+        value = state.get(key)
+        if not isinstance(value, Tensor):
+            continue  # missing or not a tensor: reported with every other problem
+        if value.ndim == 0 or value.shape[0] != channels:
+            raise ValueError(
+                f"{path}: {key} has shape {tuple(value.shape)}; the authors' layout has "
+                f"{channels} output channels ({CLSLAM_POSE_FRAMES} frames x {_POSE_VALUES}, "
+                "their PoseDecoder's num_frames_to_predict_for=2), of which 0-5 are read"
+            )
+        state[key] = value[:_POSE_VALUES]
+    return state
+
+
+def _clslam_pose_decoder_to_release(state: dict[str, Tensor]) -> dict[str, Tensor]:
+    """``pose_2`` padded to the release's 12 channels: 0-5 ours, 6-11 zero (never read)."""
+    state = dict(state)
+    for key in ("pose_2.weight", "pose_2.bias"):
+        value = state[key]
+        padding = value.new_zeros(((CLSLAM_POSE_FRAMES - 1) * _POSE_VALUES, *value.shape[1:]))
+        state[key] = torch.cat([value, padding])
+    return state
+
+
 def load_clslam_weights(folder: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> None:
     """Load the authors' released CL-SLAM folder (depth_/pose_ encoder/decoder .pth files).
 
     Their unused ``resnet.fc`` weights and the ``height``/``width`` tensors are ignored, as is
-    ``optimizer.pth``.
+    ``optimizer.pth``. Their pose decoder predicts two frames (12 channels in ``pose_2``); the
+    first frame's 6 channels, the only ones their code reads, are loaded.
     """
     _load_files(
         folder,
         [
-            ("depth_encoder.pth", depth_net.encoder, _identity, _CLSLAM_ENCODER_JUNK),
-            ("depth_decoder.pth", depth_net.decoder, _clslam_depth_decoder_key, set()),
-            ("pose_encoder.pth", pose_net.encoder, _identity, _CLSLAM_ENCODER_JUNK),
-            ("pose_decoder.pth", pose_net.decoder, _identity, set()),
+            ("depth_encoder.pth", depth_net.encoder, _identity, _CLSLAM_ENCODER_JUNK, _unchanged),
+            (
+                "depth_decoder.pth",
+                depth_net.decoder,
+                _clslam_depth_decoder_key,
+                set(),
+                _unchanged,
+            ),
+            ("pose_encoder.pth", pose_net.encoder, _identity, _CLSLAM_ENCODER_JUNK, _unchanged),
+            (
+                "pose_decoder.pth",
+                pose_net.decoder,
+                _identity,
+                set(),
+                _clslam_pose_decoder_from_release,
+            ),
         ],
     )
 
 
 def to_clslam_state_dicts(depth_net: DepthNet, pose_net: PoseNet) -> dict[str, dict[str, Tensor]]:
-    """State dicts in the CL-SLAM layout, keyed by file name (tensors share the nets' storage)."""
+    """State dicts in the CL-SLAM layout, keyed by file name.
+
+    ``pose_2`` has the release's 12 output channels (channels 6-11 zero, see
+    :func:`load_clslam_weights`), so the authors' strict ``load_model`` accepts the files.
+    The other tensors share the nets' storage.
+    """
     return {
         "depth_encoder.pth": depth_net.encoder.state_dict(),
         "depth_decoder.pth": _renamed(depth_net.decoder, _clslam_depth_decoder_key),
         "pose_encoder.pth": pose_net.encoder.state_dict(),
-        "pose_decoder.pth": pose_net.decoder.state_dict(),
+        "pose_decoder.pth": _clslam_pose_decoder_to_release(pose_net.decoder.state_dict()),
     }
+
+
+def save_clslam_weights(folder: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> None:
+    """Write the four CL-SLAM files of :func:`to_clslam_state_dicts` into ``folder`` (created
+    if missing), each atomically. No ``optimizer.pth``: the authors' loader then starts a fresh
+    optimiser, as it does for any folder without one."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for filename, state in to_clslam_state_dicts(depth_net, pose_net).items():
+        atomic_torch_save(folder / filename, state)
 
 
 # --- Monodepth2: encoder under "encoder.", decoders as nn.ModuleList entries. ---
@@ -197,8 +269,14 @@ def load_monodepth2_weights(
     The extras ``height``, ``width``, ``use_stereo`` and the unused ``encoder.fc`` are ignored.
     """
     layout = [
-        ("encoder.pth", depth_net.encoder, _monodepth2_encoder_key, _MONODEPTH2_ENCODER_EXTRAS),
-        ("depth.pth", depth_net.decoder, _monodepth2_depth_decoder_key, set()),
+        (
+            "encoder.pth",
+            depth_net.encoder,
+            _monodepth2_encoder_key,
+            _MONODEPTH2_ENCODER_EXTRAS,
+            _unchanged,
+        ),
+        ("depth.pth", depth_net.decoder, _monodepth2_depth_decoder_key, set(), _unchanged),
     ]
     if pose_net is not None:
         layout += [
@@ -207,8 +285,9 @@ def load_monodepth2_weights(
                 pose_net.encoder,
                 _monodepth2_encoder_key,
                 _MONODEPTH2_ENCODER_EXTRAS,
+                _unchanged,
             ),
-            ("pose.pth", pose_net.decoder, _monodepth2_pose_decoder_key, set()),
+            ("pose.pth", pose_net.decoder, _monodepth2_pose_decoder_key, set(), _unchanged),
         ]
     _load_files(folder, layout)
 
