@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -50,6 +51,9 @@ def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
         assert metrics["t_err_percent"] is None  # a few metres: no 100 m segment
         assert metrics["ate_m"] >= 0 and metrics["frames_skipped"] == 0
         assert (folder / "trajectory.png").stat().st_size > 0
+        frames = list(csv.DictReader((folder / "frames.csv").read_text().splitlines()))
+        assert [int(r["frame_index"]) for r in frames] == [int(i) for i in indices]
+        assert (folder / "diagnostics.png").stat().st_size > 0
     strategy_state, progress = load_run_state(tmp_path / "state")
     assert progress.completed_scenes == ["00_env0_toy_00", "01_env1_toy_01"]
     assert strategy_state["seen_environments"] == ["env0", "env1"]
@@ -130,6 +134,12 @@ def test_the_asynchronous_mode_reports_its_lag_in_metrics_json(tmp_path: Path):
         triplets = metrics["frames_used"] - 2
         assert metrics["frames_adapted"] + metrics["frames_not_adapted"] == triplets
         assert metrics["frames_adapted"] >= triplets // 2
+        # losses arrive late from the worker, and only for the frames it adapted on
+        frames = list(csv.DictReader((folder / "frames.csv").read_text().splitlines()))
+        assert len(frames) == metrics["frames_total"]
+        for column in ("expert_loss_last_cycle", "generalizer_loss_first_cycle", "median_depth_m"):
+            assert sum(r[column] != "" for r in frames) == metrics["frames_adapted"], column
+        assert all(r["step_translation_m"] != "" for r in frames[1:])
 
 
 def test_loss_scales_restrict_the_online_loss_only(tmp_path: Path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -89,6 +90,12 @@ def _run_and_kill(
         process.wait()
 
 
+def _without_wall_times(path: Path) -> list[list[str]]:
+    rows = list(csv.reader(path.read_text().splitlines()))
+    column = rows[0].index("step_seconds")
+    return [row[:column] + row[column + 1 :] for row in rows]
+
+
 def _finish(repo_root: Path, run_dir: Path) -> str:
     result = subprocess.run(
         _command(run_dir), cwd=repo_root, env=ENV, capture_output=True, text=True, timeout=600
@@ -125,3 +132,9 @@ def test_a_run_killed_inside_and_between_scenes_resumes_to_the_same_end(repo_roo
             assert (killed / "scenes" / scene / name).read_bytes() == (
                 reference / "scenes" / scene / name
             ).read_bytes(), f"{scene}/{name}"
+        # frames.csv too, the wall time of each step aside
+        frames = [
+            _without_wall_times(run / "scenes" / scene / "frames.csv")
+            for run in (reference, killed)
+        ]
+        assert frames[0] == frames[1], scene

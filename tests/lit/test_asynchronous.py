@@ -62,7 +62,9 @@ def test_lag_one_adapts_on_every_triplet_exactly_as_the_synchronous_step():
     """With max_lag_frames=1 each pose waits for the previous frame's updates, so every triplet
     is adapted on in order: the final weights are the synchronous run's bit for bit."""
     sync_strategy = make_strategy("dual")
-    run_scene(sync_strategy, tiny_scene(num_frames=7), update_cycles=2, min_distance_m=0.0)
+    sync_module = run_scene(
+        sync_strategy, tiny_scene(num_frames=7), update_cycles=2, min_distance_m=0.0
+    )
     async_strategy = make_strategy("dual")
     module = run_scene(
         async_strategy,
@@ -81,6 +83,10 @@ def test_lag_one_adapts_on_every_triplet_exactly_as_the_synchronous_step():
     assert len(async_strategy.buffer) == len(sync_strategy.buffer) == 5
     _, poses = module.slam.trajectory()
     assert len(poses) == 7 and np.isfinite(poses).all()
+    # the worker's late losses and depths reached the rows of the frames they belong to
+    adapted = [(r.losses, r.median_depth_m) for r in module.frame_records]
+    assert adapted == [(r.losses, r.median_depth_m) for r in sync_module.frame_records]
+    assert [bool(losses) for losses, _ in adapted] == [False, False] + [True] * 5
 
 
 def test_without_pacing_the_odometry_runs_ahead_within_the_bound():

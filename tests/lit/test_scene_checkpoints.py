@@ -1,6 +1,7 @@
 """In-scene checkpoints: a scene resumed from a checkpoint ends bit-identical."""
 
 import io
+from dataclasses import replace
 
 import pytest
 import torch
@@ -67,6 +68,11 @@ def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(name, kill_at):
     assert resumed_module.frames_total == NUM_FRAMES
     assert resumed_module.frames_used == reference_module.frames_used
     assert resumed_module.frames_used < NUM_FRAMES  # the gate skipped some: its state mattered
+    # the per-frame records of the frames before the checkpoint came with it (wall times aside)
+    assert len(resumed_module.frame_records) == NUM_FRAMES
+    assert [replace(r, step_seconds=None) for r in resumed_module.frame_records] == [
+        replace(r, step_seconds=None) for r in reference_module.frame_records
+    ]
 
 
 def test_a_checkpoint_of_another_scene_is_refused():

@@ -1,11 +1,11 @@
 """The continual deployment job: `python train.py` runs a strategy over a stream of scenes.
 
 Per scene it writes `scenes/NN_<environment>_<scene>/` (trajectory.txt in KITTI format,
-frame_indices.txt, metrics.json, trajectory.png) and then the state theta_i to `state/`; at the
-end `summary.json` and a table. A run folder that already holds state resumes with the next
-unfinished scene (inside it, from `state/scene_checkpoint.pt`, with
-adaptation.checkpoint_every_frames > 0); `init_state=PATH` starts from another run's state
-folder instead.
+frame_indices.txt, metrics.json, trajectory.png, the per-frame frames.csv and diagnostics.png)
+and then the state theta_i to `state/`; at the end `summary.json` and a table. A run folder
+that already holds state resumes with the next unfinished scene (inside it, from
+`state/scene_checkpoint.pt`, with adaptation.checkpoint_every_frames > 0); `init_state=PATH`
+starts from another run's state folder instead.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 from hydra.utils import instantiate
+from lightning.pytorch.loggers import Logger, WandbLogger
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader
 
@@ -33,6 +34,12 @@ from continual_slam.cli.pretraining_stage import (
     wants_pretraining,
 )
 from continual_slam.cli.validation import validate_adaptation_config
+from continual_slam.evaluation.frame_diagnostics import (
+    frames_table,
+    plot_frame_diagnostics,
+    with_ground_truth_steps,
+    write_frames_csv,
+)
 from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
@@ -166,12 +173,16 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
         started = time.perf_counter()
         trainer.fit(module, train_dataloaders=loader)
         wall_s = time.perf_counter() - started
-        metrics = write_scene_outputs(output_dir / "scenes" / folder_name, module, scene, wall_s)
+        folder = output_dir / "scenes" / folder_name
+        metrics = write_scene_outputs(folder, module, scene, wall_s)
+        step = progress.logger_step + module.frames_total
         for logger in loggers:
             logger.log_metrics(
                 {f"scene/{k}": v for k, v in metrics.items() if isinstance(v, int | float)},
-                step=progress.logger_step + module.frames_total,
+                step=step,
             )
+        columns, rows = write_frame_diagnostics(folder, module, scene)
+        log_frame_diagnostics(loggers, folder, columns, rows, step)
         progress.completed_scenes.append(folder_name)
         progress.logger_step += module.frames_total
         summary.append({"scene": folder_name, **metrics})
@@ -315,6 +326,35 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
     atomic_write_bytes(folder / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
     plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
     return metrics
+
+
+def write_frame_diagnostics(
+    folder: Path, module: OnlineAdaptationModule, scene
+) -> tuple[list[str], list[list]]:
+    """frames.csv and diagnostics.png of one finished scene (ground-truth steps where the scene
+    has ground truth); returns the CSV's columns and rows."""
+    records = module.frame_records
+    gt_T_world_cam = getattr(scene, "ground_truth_T_world_cam", None)
+    if gt_T_world_cam is not None:
+        records = with_ground_truth_steps(records, gt_T_world_cam)
+    learners = [learner.name for learner in module.strategy.updating_learners()]
+    write_frames_csv(folder / "frames.csv", records, learners)
+    plot_frame_diagnostics(folder / "diagnostics.png", records, learners, folder.name)
+    return frames_table(records, learners)
+
+
+def log_frame_diagnostics(
+    loggers: list[Logger], folder: Path, columns: list[str], rows: list[list], step: int
+) -> None:
+    """The scene's frames.csv as a W&B table and its diagnostics.png as an image (the
+    per-frame scalars reached every logger while the scene ran)."""
+    for logger in loggers:
+        if isinstance(logger, WandbLogger):
+            key = f"scene/{folder.name}"
+            logger.log_table(key=f"{key}/frames", columns=columns, data=rows, step=step)
+            logger.log_image(
+                key=f"{key}/diagnostics", images=[str(folder / "diagnostics.png")], step=step
+            )
 
 
 def _read_summary(output_dir: Path) -> list[dict]:

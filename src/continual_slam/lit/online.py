@@ -15,6 +15,7 @@ from torch.utils.data import IterableDataset
 
 from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
+from continual_slam.evaluation.frame_diagnostics import CycleLosses, FrameRecord, step_motion
 from continual_slam.lit.asynchronous import AsyncOptions, PoseSnapshot, UpdateWorker
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
@@ -33,6 +34,26 @@ class UnreadableFrame:
 
     index: int
     reason: str
+
+
+@dataclass
+class FrameUpdate:
+    """What one frame's update cycles give.
+
+    T_prev_cur: the odometry learner's last-pass (4, 4) pose, None when it did not adapt or that
+    pass faulted; metrics: per-learner scalars for the loggers; losses: first / last cycle loss
+    per updating learner; median_depth_m: of the odometry learner's last-pass depth of the online
+    triplet's target (t-1), None when it did not adapt.
+    """
+
+    T_prev_cur: np.ndarray | None
+    metrics: dict[str, float]
+    losses: dict[str, CycleLosses]
+    median_depth_m: float | None
+
+    def fill(self, record: FrameRecord) -> None:
+        record.losses = self.losses
+        record.median_depth_m = self.median_depth_m
 
 
 class NumericalFaultError(RuntimeError):
@@ -82,6 +103,10 @@ class OnlineAdaptationModule(L.LightningModule):
     optimiser step (weights and optimiser state stay as they were), counted in
     `nonfinite_updates` and logged; `max_consecutive_faults` such updates in a row stop the scene
     with NumericalFaultError (the state saved after the previous scene stays intact).
+
+    Per-frame diagnostics: `frame_records` holds one FrameRecord per incoming frame (used or
+    why skipped, step, speed, losses, median depth, wall time), from values the step computes
+    anyway (`continual_slam.evaluation.frame_diagnostics` writes them).
 
     In-scene checkpoints: with checkpoint_every = K > 0, `on_checkpoint(module)` is called after
     every K-th incoming frame; `scene_checkpoint()` is what the rest of the scene depends on
@@ -151,6 +176,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.frames_total = 0
         self.frames_used = 0
         self.unreadable_frames: list[int] = []
+        self.frame_records: list[FrameRecord] = []
         self.nonfinite_updates = 0
         self.consecutive_faults = 0
         self.seconds_adapting = 0.0
@@ -158,7 +184,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self._worker: UpdateWorker | None = None
         self._snapshot: PoseSnapshot | None = None
         self._clock: tuple[float, float] | None = None  # (wall, timestamp) of the first frame
-        self._worker_metrics: deque[tuple[int, dict[str, float]]] = deque()
+        self._worker_updates: deque[tuple[int, FrameRecord, FrameUpdate]] = deque()
         self.pose_lags_frames: list[int] = []
         self.pose_latencies_s: list[float] = []
         self.frames_adapted_behind = 0
@@ -207,7 +233,7 @@ class OnlineAdaptationModule(L.LightningModule):
     def training_step(self, frame: Frame | UnreadableFrame, frame_number: int) -> None:
         self._process(frame)
         if self._worker is not None:
-            self._log_worker_metrics()
+            self._log_worker_updates()
         if self.checkpoint_every and self.frames_total % self.checkpoint_every == 0:
             if self._worker is not None:
                 self._wait_for_updates()
@@ -215,17 +241,26 @@ class OnlineAdaptationModule(L.LightningModule):
 
     def _process(self, frame: Frame | UnreadableFrame) -> None:
         self.frames_total += 1
+        record = FrameRecord(int(frame.index))
+        self.frame_records.append(record)
         if isinstance(frame, UnreadableFrame):
             self.unreadable_frames.append(frame.index)
+            record.skip_reason = "unreadable"
             return None
+        record.timestamp_s, record.speed_mps = float(frame.timestamp_s), float(frame.speed_mps)
+        counts = dict(self.input_guard.counts)
         frame = self.input_guard.admit(frame)
         if frame is None:
+            record.skip_reason = _guard_skip_reason(counts, self.input_guard.counts)
             return None
+        record.speed_mps = float(frame.speed_mps)
         if self.asynchronous is not None and self.asynchronous.realtime:
             self._wait_for_camera(frame.timestamp_s)
         distance_m = self.gate.offer(frame)
         if distance_m is None:
+            record.skip_reason = "min_distance"
             return None
+        record.driven_m = float(distance_m)
         self.frames_used += 1
         started = time.perf_counter()
         self.window.append(frame)
@@ -233,18 +268,28 @@ class OnlineAdaptationModule(L.LightningModule):
             self.window_distances_m.append(distance_m)
         if len(self.window) == 1:
             self.slam.add_frame(frame, None)
+            record.step_seconds = time.perf_counter() - started
             return None
+        metrics: dict[str, float] = {}
         if len(self.window) == 2:
             T_prev_cur = self._predict_pose(self.window[0].image[None], self.window[1].image[None])
         else:
             triplet = Triplet.from_frames(*self.window, distances_m=tuple(self.window_distances_m))
             frames = tuple(f.index for f in self.window)
             if self._worker is None:
-                T_prev_cur = self._adapt(triplet.to(self.device), frames)
+                T_prev_cur, metrics = self._adapt(triplet.to(self.device), frames, record)
             else:
-                T_prev_cur = self._adapt_behind(triplet.to(self.device), frames, started)
+                T_prev_cur = self._adapt_behind(triplet.to(self.device), frames, started, record)
         self.slam.add_frame(frame, T_prev_cur)
-        self.seconds_adapting += time.perf_counter() - started
+        record.step_seconds = time.perf_counter() - started
+        self.seconds_adapting += record.step_seconds
+        record.step_translation_m, record.step_rotation_deg = step_motion(T_prev_cur)
+        metrics.update(_camera_metrics(record))
+        metrics["adapt/frames_used"] = float(self.frames_used)
+        if self._worker is None:
+            metrics.update(_learning_metrics(record))
+        self.log("frames_used", float(self.frames_used), prog_bar=True, logger=False)
+        self._log_metrics(metrics)
         return None
 
     @torch.no_grad()
@@ -256,27 +301,32 @@ class OnlineAdaptationModule(L.LightningModule):
         output = pose_net(earlier.to(self.device), later.to(self.device))
         return torch.linalg.inv(output.T_later_earlier[0]).double().cpu().numpy()
 
-    def _adapt(self, online: Triplet, frames: FrameIndices) -> np.ndarray:
-        """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t);
-        the odometry step T_prev_cur (4, 4) of frame t."""
-        T_prev_cur, metrics = self._update_learners(online, frames, lightning_hooks=True)
+    def _adapt(
+        self, online: Triplet, frames: FrameIndices, record: FrameRecord
+    ) -> tuple[np.ndarray, dict[str, float]]:
+        """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t),
+        their losses and depth filled into the record; the odometry step T_prev_cur (4, 4) of
+        frame t and the learners' metrics."""
+        update = self._update_learners(online, frames, lightning_hooks=True)
         self.strategy.after_frame(online)
+        update.fill(record)
+        T_prev_cur = update.T_prev_cur
         if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
             T_prev_cur = self._predict_pose(online.target, online.later)
-        self._log_frame(metrics, T_prev_cur, online)
-        return T_prev_cur
+        return T_prev_cur, update.metrics
 
     def _update_learners(
         self, online: Triplet, frames: FrameIndices, lightning_hooks: bool
-    ) -> tuple[np.ndarray | None, dict[str, float]]:
-        """The update cycles of every updating learner on its batch of `online`: the odometry
-        learner's last-pass T_prev_cur (None when it did not adapt or that pass faulted) and the
-        learners' metrics. Without lightning_hooks (the worker thread) backward and step are
-        plain torch calls."""
+    ) -> FrameUpdate:
+        """The update cycles of every updating learner on its batch of `online`. Without
+        lightning_hooks (the worker thread) backward and step are plain torch calls."""
         odometry = self.strategy.odometry_learner()
         optimizers = self._optimizers_by_learner() if lightning_hooks else {}
         T_prev_cur: np.ndarray | None = None
+        median_depth_m: float | None = None
         metrics: dict[str, float] = {}
+        first_losses: dict[str, torch.Tensor] = {}
+        losses: dict[str, CycleLosses] = {}
         learners = self.strategy.updating_learners()
         if self.feature_cache is not None:
             self.feature_cache.start_frame(frames, learners)
@@ -286,7 +336,7 @@ class OnlineAdaptationModule(L.LightningModule):
             features = None
             if self.feature_cache is not None:
                 features = self.feature_cache.features(learner, batch, online, frames)
-            for _ in range(self.update_cycles):
+            for cycle in range(self.update_cycles):
                 prediction = forward_triplet(
                     learner.depth_net,
                     learner.pose_net,
@@ -296,6 +346,8 @@ class OnlineAdaptationModule(L.LightningModule):
                     features,
                 )
                 loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
+                if cycle == 0:
+                    first_losses[learner.name] = loss.detach()
                 optimizer.zero_grad(set_to_none=True)
                 if lightning_hooks:
                     self.manual_backward(loss)
@@ -312,18 +364,24 @@ class OnlineAdaptationModule(L.LightningModule):
                 T_prev_cur = prediction.T_prev_cur[0].detach().double().cpu().numpy()
                 if not np.isfinite(T_prev_cur).all():  # the last pass was a skipped fault
                     T_prev_cur = None
-            metrics[f"adapt/{learner.name}/loss"] = float(loss.detach())
+                median_depth_m = _median(prediction.depth.depth[0])
+            losses[learner.name] = CycleLosses(
+                float(first_losses[learner.name]), float(loss.detach())
+            )
             metrics[f"adapt/{learner.name}/photometric"] = float(
                 prediction.terms.photometric.detach()
             )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
-        return T_prev_cur, metrics
+        return FrameUpdate(T_prev_cur, metrics, losses, median_depth_m)
 
     # --- asynchronous mode ---------------------------------------------------------------------
 
-    def _adapt_behind(self, online: Triplet, frames: FrameIndices, arrived: float) -> np.ndarray:
+    def _adapt_behind(
+        self, online: Triplet, frames: FrameIndices, arrived: float, record: FrameRecord
+    ) -> np.ndarray:
         """The pose of frame t from the snapshot (waiting while its weights are more than
-        max_lag_frames old), then the triplet handed to the worker."""
+        max_lag_frames old), then the triplet handed to the worker; its losses and depth reach
+        the record when the worker has finished them (`_log_worker_updates`)."""
         number = self.frames_used
         max_lag = self.asynchronous.max_lag_frames
         self.seconds_waiting_for_updates += self._worker.wait_for(
@@ -333,20 +391,16 @@ class OnlineAdaptationModule(L.LightningModule):
         self.pose_lags_frames.append(number - weights_frame)
         self.pose_latencies_s.append(time.perf_counter() - arrived)
         step = self.stream_step_offset + self.frames_total
-        driven_m = float(online.distances_m[0, 1])
 
         def update() -> None:
-            _, metrics = self._update_learners(online, frames, lightning_hooks=False)
+            result = self._update_learners(online, frames, lightning_hooks=False)
             self.strategy.after_frame(online)
             self._snapshot.refresh(self.strategy.odometry_learner().pose_net, number)
             self.frames_adapted_behind += 1
-            metrics["adapt/driven_m"] = driven_m
-            metrics["adapt/frames_used"] = float(number)
-            metrics["adapt/pose_lag_frames"] = float(number - weights_frame)
-            self._worker_metrics.append((step, metrics))
+            result.metrics["adapt/pose_lag_frames"] = float(number - weights_frame)
+            self._worker_updates.append((step, record, result))
 
         self._worker.submit(update)
-        self.log("frames_used", float(number), prog_bar=True, logger=False)
         return T_prev_cur
 
     def _wait_for_camera(self, timestamp_s: float) -> None:
@@ -361,12 +415,15 @@ class OnlineAdaptationModule(L.LightningModule):
 
     def _wait_for_updates(self) -> None:
         self.seconds_waiting_for_updates += self._worker.drain()
-        self._log_worker_metrics()
+        self._log_worker_updates()
 
-    def _log_worker_metrics(self) -> None:
-        """Hand the worker's finished frames' metrics to the loggers (from this thread)."""
-        while self._worker_metrics:
-            step, metrics = self._worker_metrics.popleft()
+    def _log_worker_updates(self) -> None:
+        """Fill the worker's finished frames into their records and hand their metrics to the
+        loggers at the frames' steps (from this thread)."""
+        while self._worker_updates:
+            step, record, update = self._worker_updates.popleft()
+            update.fill(record)
+            metrics = {**update.metrics, **_learning_metrics(record)}
             for logger in self.loggers:
                 logger.log_metrics(metrics, step=step)
 
@@ -399,6 +456,7 @@ class OnlineAdaptationModule(L.LightningModule):
             "next_frame": self.frames_total,
             "frames_used": self.frames_used,
             "unreadable_frames": list(self.unreadable_frames),
+            "frame_records": [record.to_dict() for record in self.frame_records],
             "nonfinite_updates": self.nonfinite_updates,
             "consecutive_faults": self.consecutive_faults,
             "seconds_adapting": self.seconds_adapting,
@@ -416,6 +474,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.frames_total = int(state["next_frame"])
         self.frames_used = int(state["frames_used"])
         self.unreadable_frames = [int(i) for i in state["unreadable_frames"]]
+        self.frame_records = [FrameRecord.from_dict(r) for r in state["frame_records"]]
         self.nonfinite_updates = int(state["nonfinite_updates"])
         self.consecutive_faults = int(state["consecutive_faults"])
         self.seconds_adapting = float(state["seconds_adapting"])
@@ -453,17 +512,48 @@ class OnlineAdaptationModule(L.LightningModule):
             for learner in self.strategy.updating_learners()
         }
 
-    def _log_frame(
-        self, metrics: dict[str, float], T_prev_cur: np.ndarray, online: Triplet
-    ) -> None:
-        metrics["adapt/step_m"] = float(np.linalg.norm(T_prev_cur[:3, 3]))
-        metrics["adapt/driven_m"] = float(online.distances_m[0, 1])
-        metrics["adapt/frames_used"] = float(self.frames_used)
-        self.log("frames_used", float(self.frames_used), prog_bar=True, logger=False)
+    def _log_metrics(self, metrics: dict[str, float]) -> None:
         # Loggers get a step that keeps counting across scenes (the trainer's restarts per scene).
         step = self.stream_step_offset + self.frames_total
         for logger in self.loggers:
             logger.log_metrics(metrics, step=step)
+
+
+def _guard_skip_reason(counts_before: dict[str, int], counts_after: dict[str, int]) -> str:
+    """The skip reason (`bad_timestamp`, `bad_image`) of the InputGuard counter that rose."""
+    counter = next(k for k, n in counts_after.items() if n != counts_before[k])
+    return counter.removeprefix("frames_")
+
+
+def _camera_metrics(record: FrameRecord) -> dict[str, float]:
+    """A used frame's per-frame scalars known once its pose is (`adapt/...`)."""
+    values = {
+        "adapt/speed_mps": record.speed_mps,
+        "adapt/driven_m": record.driven_m,
+        "adapt/step_translation_m": record.step_translation_m,
+        "adapt/step_rotation_deg": record.step_rotation_deg,
+        "adapt/step_seconds": record.step_seconds,
+    }
+    return {key: float(value) for key, value in values.items()}
+
+
+def _learning_metrics(record: FrameRecord) -> dict[str, float]:
+    """A frame's per-frame scalars from its update cycles (none when it was not adapted on)."""
+    metrics = {}
+    for name, losses in record.losses.items():
+        metrics[f"adapt/{name}/loss_first_cycle"] = losses.first
+        metrics[f"adapt/{name}/loss_last_cycle"] = losses.last
+    if record.median_depth_m is not None:
+        metrics["adapt/median_depth_m"] = record.median_depth_m
+    return metrics
+
+
+def _median(values: torch.Tensor) -> float:
+    """The lower median of all elements, as torch.median gives it; a partial sort on the CPU
+    (about 40x faster than torch.median there for a 192x640 depth map)."""
+    flat = values.detach().reshape(-1).cpu().numpy()
+    k = (flat.size - 1) // 2
+    return float(np.partition(flat, k)[k])
 
 
 def _finite_update(loss: torch.Tensor, learner) -> bool:
