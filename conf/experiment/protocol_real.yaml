@@ -10,6 +10,9 @@
 # second frame; see conf/dataset/robotcar.yaml for the numbering). 192x640 as in the paper; the
 # devkit's segment lengths. At ~2-10 s per frame on a CPU this takes days: use a GPU
 # (trainer=gpu). A stopped protocol resumes with hydra.run.dir=<its folder>.
+# Replicates: each scene name is one fixed recording here, with no other instance, so
+# replicate_scenes is empty and replicates vary only the adaptation seed (seed + r) on the same
+# scenes (protocol.json: "replicates_vary": "seed"); protocol.replicates=3 runs three seeds.
 data_roots:
   kitti: ???
   kitti_raw: null
@@ -33,6 +36,10 @@ stream:
       environment: cityscapes
 protocol:
   pretraining: c
+  replicates: 1
+  replicate_pretraining: false
+  replicate_scenes: []      # no other instances: replicates differ only in the seed
+  reference_strategy: dual
   scenes:
     k1: &kitti
       _target_: continual_slam.data.kitti_odometry.KittiOdometrySequence
@@ -71,6 +78,7 @@ protocol:
     stream: [k1, r1, k2]
     frames: 150             # the paper's Fig. 6
   ablation:
+    replicates: 1
     strategy: dual
     update_cycles: [1, 2, 3, 4, 5, 6]
     streams: [[k1], [k2]]

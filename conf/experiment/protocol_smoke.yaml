@@ -1,8 +1,9 @@
 # @package _global_
 # The whole evaluation protocol on tiny scenes, for tests: python train.py experiment=protocol_smoke
 # Every strategy over the 8 streams of Table 3 (shared prefixes run once: 6 runs, 8 scenes per
-# strategy), Tables 3-6, Fig. 5 and 6 and protocol.json; the numbers are meaningless.
-# About 2.5 min on 2 CPU cores (measured 2 min 25 s with OMP_NUM_THREADS=1 at load 4-6).
+# strategy), in two replicates so the statistics run (mean ± std, t intervals, paired
+# differences), Tables 3-6, Fig. 5 and 6 and protocol.json; the numbers are meaningless.
+# About 5 min on 2 CPU cores (a single replicate measured 2 min 25 s with OMP_NUM_THREADS=1).
 stream:
   num_frames: 16
   height: 32
@@ -18,6 +19,12 @@ trainer:
   enable_progress_bar: false
 protocol:
   pretraining: c            # stream.pretraining_scenes, as named in the streams
+  replicates: 2             # replicate r: these scene indices, seed + r (see protocol.yaml)
+  replicate_pretraining: false
+  replicate_scenes:
+    - {k1: 0, r1: 0, k2: 1, r2: 1}
+    - {k1: 2, r1: 2, k2: 3, r2: 3}
+  reference_strategy: dual
   scenes:                   # the deployment scenes by name, each a dataset config
     # 16 frames from rest would hardly move: these variants cruise from the first frame, and
     # RobotCar runs at 8 Hz (the paper takes every second RobotCar frame)
@@ -28,6 +35,7 @@ protocol:
         base: kitti_like
         start_from_rest_probability: 0.0
         stop_probability: 0.0
+        block_length_m: [30.0, 45.0]
       scene: 0
       num_frames: ${stream.num_frames}
       height: ${stream.height}
@@ -70,6 +78,7 @@ protocol:
     stream: [k1, r1, k2]
     frames: 16              # Fig. 6 shows frames up to this index
   ablation:                 # Table 6: `strategy` with each update-cycle count on each stream
+    replicates: 1           # on replicate 0 only
     strategy: dual
     update_cycles: [1, 2]
     streams: [[k1]]

@@ -7,7 +7,9 @@ import pytest
 
 from continual_slam.evaluation.protocol.plan import protocol_streams
 from continual_slam.evaluation.protocol.report import (
+    Replicated,
     aq_table,
+    differences_table,
     errors_table,
     rank_marks,
     rq_table,
@@ -82,8 +84,10 @@ def test_the_error_table_marks_each_row_as_the_paper_does():
     assert "| AQ | c | k1 | 130.74 | 26.35 | **2.50** | **0.37** | _7.21_ | _1.26_ |" in markdown
     assert "| AQ | c -> r1 | k1 | -- | -- | _3.66_ |" in markdown
     assert "KITTI segment lengths used: 10, 20 m" in markdown
+    assert "1 run: single values" in markdown
     parsed = list(csv.reader(io.StringIO(table.to_csv())))
-    assert parsed[1][3:5] == ["130.74", "26.35"] and parsed[3][3:5] == ["", ""]
+    assert parsed[0][:2] == ["Replicate", "Used for"]
+    assert parsed[1][4:6] == ["130.74", "26.35"] and parsed[3][4:6] == ["", ""]
 
 
 def test_aq_and_rq_tables_mark_the_papers_best_and_second_and_skip_a_fixed_strategy():
@@ -102,10 +106,12 @@ def test_aq_and_rq_tables_mark_the_papers_best_and_second_and_skip_a_fixed_strat
         ["best"] * 2,
         ["", ""],
     ]
-    assert aq.rows[4] == ["broken", None, None]
+    assert aq.rows[4] == ["broken", Replicated((None,)), Replicated((None,))]
+    assert aq.columns == ["Strategy", "AQ_trans", "AQ_rot"]  # one run: no interval
     rq = rq_table(scores, ["fixed"], LENGTHS_M)
-    assert rq.rows[0] == ["fixed", None, None]
-    assert rq.rows[1][1] == pytest.approx(-152.0) and rq.rows[3][2] == pytest.approx(-0.4)
+    assert rq.rows[0] == ["fixed", Replicated((None,)), Replicated((None,))]
+    assert rq.rows[1][1].values[0] == pytest.approx(-152.0)
+    assert rq.rows[3][2].values[0] == pytest.approx(-0.4)
     assert [row[1:] for row in rq.marks] == [
         ["", ""],
         ["", ""],
@@ -138,4 +144,80 @@ def test_tables_are_written_as_markdown_and_csv(tmp_path):
     rows, errors = _paper_errors()
     errors_table(rows, errors, STRATEGIES, LENGTHS_M).write(tmp_path / "tables", "errors")
     assert (tmp_path / "tables" / "errors.md").read_text().startswith("### ")
-    assert (tmp_path / "tables" / "errors.csv").read_text().splitlines()[0].startswith("Used for")
+    assert (
+        (tmp_path / "tables" / "errors.csv")
+        .read_text()
+        .splitlines()[0]
+        .startswith("Replicate,Used for")
+    )
+
+
+def _replicated_scores():
+    """Three replicates of two strategies' scores."""
+    dual = [(0.80, 0.90, 0.010, 0.002), (0.70, 0.95, 0.020, 0.001), (0.90, 0.85, 0.000, 0.003)]
+    expert = [(0.60, 0.80, -0.10, -0.01), (0.75, 0.90, -0.05, -0.02), (0.70, 0.70, 0.01, 0.0)]
+    names = ("aq_trans", "aq_rot", "rq_trans", "rq_rot")
+    return {
+        "dual": [dict(zip(names, v, strict=True)) for v in dual],
+        "expert": [dict(zip(names, v, strict=True)) for v in expert],
+    }
+
+
+def test_replicated_cells_print_mean_and_std_with_intervals_and_every_run():
+    aq = aq_table(_replicated_scores(), LENGTHS_M)
+    assert aq.columns == [
+        "Strategy",
+        "AQ_trans",
+        "AQ_trans 95 % CI",
+        "AQ_trans per run",
+        "AQ_rot",
+        "AQ_rot 95 % CI",
+        "AQ_rot per run",
+    ]
+    markdown = aq.to_markdown()
+    # dual AQ_trans 0.8 ± 0.1, CI 0.8 ± 4.303 * 0.1 / sqrt(3) = [0.552, 1.048]
+    assert "| dual | **0.800 ± 0.100** | [0.552, 1.048] | 0.800, 0.700, 0.900 |" in markdown
+    assert "3 runs (replicates): mean ± sample standard deviation." in markdown
+    parsed = list(csv.reader(io.StringIO(aq.to_csv())))
+    assert parsed[0] == ["Replicate", "Strategy", "AQ_trans", "AQ_rot"]
+    assert parsed[1:4] == [
+        ["0", "dual", "0.8", "0.9"],
+        ["1", "dual", "0.7", "0.95"],
+        ["2", "dual", "0.9", "0.85"],
+    ]
+    assert len(parsed) == 1 + 2 * 3
+
+
+def test_paired_differences_of_dual_to_each_baseline():
+    table = differences_table("dual", _replicated_scores(), [], LENGTHS_M)
+    assert table.columns == [
+        "Baseline",
+        "Score",
+        "dual - baseline",
+        "95 % CI",
+        "per run",
+        "dual better",
+    ]
+    rows = {(row[0], row[1]): row for row in table.rows}
+    # AQ_trans: 0.2, -0.05, 0.2 -> mean 0.117, dual better in 2 of 3
+    assert rows[("expert", "AQ_trans")][2] == "0.117"
+    assert rows[("expert", "AQ_trans")][4] == "0.200, -0.050, 0.200"
+    assert rows[("expert", "AQ_trans")][5] == "2 of 3"
+    # RQ_trans x 10^-3: 110, 70, -10 -> mean 56.7
+    assert rows[("expert", "RQ_trans x 10^-3")][2] == "56.7"
+    assert rows[("expert", "RQ_trans x 10^-3")][5] == "2 of 3"
+    fixed = differences_table(
+        "dual",
+        {**_replicated_scores(), "fixed": _replicated_scores()["expert"]},
+        ["fixed"],
+        LENGTHS_M,
+    )
+    assert [row[1] for row in fixed.rows if row[0] == "fixed"] == ["AQ_trans", "AQ_rot"]
+
+
+def test_one_run_prints_single_values_without_interval():
+    scores = {s: v[:1] for s, v in _replicated_scores().items()}
+    table = differences_table("dual", scores, [], LENGTHS_M)
+    assert table.columns == ["Baseline", "Score", "dual - baseline", "dual better"]
+    assert table.rows[0] == ["expert", "AQ_trans", "0.200", "1 of 1"]
+    assert "1 run" in table.to_markdown() and "±" not in aq_table(scores, LENGTHS_M).to_markdown()

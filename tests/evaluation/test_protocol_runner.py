@@ -1,4 +1,5 @@
-"""The protocol runner on two tiny toy scenes: runs, shared prefixes, numbers, outputs, logging."""
+"""The protocol runner on tiny toy scenes, two replicates: runs, shared prefixes, numbers,
+outputs, statistics, logging."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from tests.testing.configs import compose_config
 from continual_slam.evaluation.continual_metrics import continual_scores
 from continual_slam.evaluation.kitti_metric import kitti_errors
 from continual_slam.evaluation.protocol import runner
+from continual_slam.evaluation.protocol.replicates import replicates
 from continual_slam.evaluation.protocol.runner import run_protocol
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
@@ -50,7 +52,15 @@ def _config(tmp_path: Path):
             "strategies": STRATEGIES,
             "segment_lengths_m": LENGTHS_M,
             "retention_figure": {"stream": ["a", "b", "a"], "frames": 3},
-            "ablation": {"strategy": "dual", "update_cycles": [1, 2], "streams": [["a"]]},
+            "ablation": {
+                "strategy": "dual",
+                "update_cycles": [1, 2],
+                "streams": [["a"]],
+                "replicates": 1,
+            },
+            "replicates": 2,
+            "replicate_scenes": [{"a": {"seed": 1}, "b": {"seed": 2}}, {"a": {"seed": 3}, "b": {}}],
+            "reference_strategy": "dual",
         }
         cfg.protocol.scenes.b.environment = "B"
     return cfg
@@ -71,23 +81,28 @@ def protocol_run(tmp_path_factory):
 
 def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(protocol_run):
     _, path, result, _ = protocol_run
-    runs = {(r["strategy"], r["update_cycles"], "-".join(r["scenes"])): r for r in result["runs"]}
-    folder = path.parent / "runs"
-    for strategy in STRATEGIES:
-        plan = [
-            (r["start"], r["scenes"], r["init_state"])
-            for r in result["runs"]
-            if r["strategy"] == strategy and r["update_cycles"] == 1
-        ]
-        assert plan == [
-            (["c"], ["a"], None),
-            (["c"], ["b", "a"], None),
-            (["c", "a"], ["b", "a"], str(folder / f"{strategy}_c1" / "a" / "state")),
-            (["c", "a"], ["a"], str(folder / f"{strategy}_c1" / "a" / "state")),
-        ]
-    # the ablation's c = 1 run is the protocol's own c -> a; only c = 2 runs again
-    assert [(r["strategy"], r["update_cycles"]) for r in result["runs"][8:]] == [("dual", 2)]
-    assert len(result["runs"]) == 9 and ("dual", 2, "a") in runs
+    for replicate in (0, 1):
+        folder = path.parent / f"replicate_{replicate}" / "runs"
+        for strategy in STRATEGIES:
+            plan = [
+                (r["start"], r["scenes"], r["init_state"])
+                for r in result["runs"]
+                if r["strategy"] == strategy
+                and r["update_cycles"] == 1
+                and r["replicate"] == replicate
+            ]
+            assert plan == [
+                (["c"], ["a"], None),
+                (["c"], ["b", "a"], None),
+                (["c", "a"], ["b", "a"], str(folder / f"{strategy}_c1" / "a" / "state")),
+                (["c", "a"], ["a"], str(folder / f"{strategy}_c1" / "a" / "state")),
+            ]
+    # the ablation (replicate 0 only): its c = 1 run is the protocol's own c -> a; only c = 2
+    # runs again
+    extra = [(r["replicate"], r["strategy"], r["update_cycles"]) for r in result["runs"]]
+    assert extra[8] == (0, "dual", 2) and len(extra) == 2 * 8 + 1
+    assert result["ablation"]["replicates"] == [0]
+    folder = path.parent / "replicate_0" / "runs"
     # continued runs carry the parent's state: environments in deployment order
     seen = {
         name: load_run_state(folder / "dual_c1" / name / "state")[0]["seen_environments"]
@@ -100,7 +115,7 @@ def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(
 
 def test_every_stream_is_measured_on_its_last_scene_with_the_protocol_lengths(protocol_run):
     cfg, path, result, _ = protocol_run
-    errors = result["errors"]["dual"]
+    errors = result["replicates"][0]["errors"]["dual"]
     assert set(errors) == {
         "c -> a",
         "c -> b",
@@ -109,22 +124,31 @@ def test_every_stream_is_measured_on_its_last_scene_with_the_protocol_lengths(pr
         "c -> a -> b -> a",
         "c -> a -> a",
     }
-    run_dir = path.parent / "runs" / "dual_c1"
+    run_dir = path.parent / "replicate_0" / "runs" / "dual_c1"
     assert errors["c -> a -> b -> a"]["scene_dir"] == str(run_dir / "a-b-a/scenes/01_A_toy_01")
     assert errors["c -> b -> a"]["scene_dir"] == str(run_dir / "b-a/scenes/01_A_toy_01")
-    scene = instantiate(cfg.protocol.scenes.a)
-    for stream in ("c -> a -> b -> a", "c -> a -> a"):
-        scene_dir = Path(errors[stream]["scene_dir"])
-        used = np.loadtxt(scene_dir / "frame_indices.txt", dtype=int)
-        gt = scene.ground_truth_T_world_cam[used]
-        expected = kitti_errors(
-            gt, read_kitti_poses(scene_dir / "trajectory.txt"), segment_lengths_m=LENGTHS_M
-        )
-        assert expected.t_err_percent is not None
-        assert errors[stream]["t_err_percent"] == pytest.approx(expected.t_err_percent)
-        assert errors[stream]["r_err_deg_per_100m"] == pytest.approx(expected.r_err_deg_per_100m)
+    second = result["replicates"][1]["errors"]["dual"]
+    for replicate, measured in ((0, errors), (1, second)):
+        for stream in ("c -> a -> b -> a", "c -> a -> a"):
+            scene = instantiate(replicates(cfg)[replicate].scene_cfgs["a"])
+            scene_dir = Path(measured[stream]["scene_dir"])
+            used = np.loadtxt(scene_dir / "frame_indices.txt", dtype=int)
+            gt = scene.ground_truth_T_world_cam[used]
+            expected = kitti_errors(
+                gt, read_kitti_poses(scene_dir / "trajectory.txt"), segment_lengths_m=LENGTHS_M
+            )
+            assert expected.t_err_percent is not None
+            assert measured[stream]["t_err_percent"] == pytest.approx(expected.t_err_percent)
+            assert measured[stream]["r_err_deg_per_100m"] == pytest.approx(
+                expected.r_err_deg_per_100m
+            )
+    # replicate 1 deploys another instance of `a` (toy seed 3) with the seed + 1
+    assert second["c -> a"]["t_err_percent"] != errors["c -> a"]["t_err_percent"]
+    assert [r["seed"] for r in result["replicates"]] == [cfg.seed, cfg.seed + 1]
+    assert result["replicates"][1]["scenes"]["a"]["changed"] == {"seed": 3}
+    assert result["replicates_vary"] == "scenes and seed"
     # a strategy that never adapts gives the same odometry on `a` whatever came before
-    fixed = result["errors"]["fixed"]
+    fixed = result["replicates"][0]["errors"]["fixed"]
     assert fixed["c -> b -> a"]["t_err_percent"] == pytest.approx(fixed["c -> a"]["t_err_percent"])
     assert result["non_adapting_strategies"] == ["fixed"]
 
@@ -135,56 +159,91 @@ def test_aq_and_rq_are_the_continual_scores_of_the_stored_errors(protocol_run):
     rq_pairs = [(tuple(s), tuple(r)) for s, r in result["rq_pairs"]]
     assert rq_pairs == [(("c", "a", "b", "a"), ("c", "a", "a"))]
     for strategy in STRATEGIES:
-        stored = {tuple(k.split(" -> ")): v for k, v in result["errors"][strategy].items()}
-        errors = {k: (v["t_err_percent"], v["r_err_deg_per_100m"]) for k, v in stored.items()}
-        expected = continual_scores(errors, aq_streams, rq_pairs)
-        assert result["scores"][strategy] == pytest.approx(expected)
+        per_replicate = []
+        for replicate in result["replicates"]:
+            stored = {tuple(k.split(" -> ")): v for k, v in replicate["errors"][strategy].items()}
+            errors = {k: (v["t_err_percent"], v["r_err_deg_per_100m"]) for k, v in stored.items()}
+            expected = continual_scores(errors, aq_streams, rq_pairs)
+            assert replicate["scores"][strategy] == pytest.approx(expected)
+            per_replicate.append(expected)
+        summary = result["summary"]["scores"][strategy]["aq_trans"]
+        values = [s["aq_trans"] for s in per_replicate]
+        assert summary["values"] == pytest.approx(values)
+        assert summary["mean"] == pytest.approx(np.mean(values))
+        assert summary["std"] == pytest.approx(np.std(values, ddof=1))
+        low, high = summary["ci95"]
+        assert (low + high) / 2 == pytest.approx(summary["mean"])
+    paired = result["summary"]["paired_differences"]["fixed"]["aq_rot"]
+    dual = result["summary"]["scores"]["dual"]["aq_rot"]["values"]
+    fixed = result["summary"]["scores"]["fixed"]["aq_rot"]["values"]
+    assert paired["differences"] == pytest.approx([d - f for d, f in zip(dual, fixed, strict=True)])
+    assert paired["reference_better"] == sum(d > f for d, f in zip(dual, fixed, strict=True))
 
 
 def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
     _, path, result, wandb = protocol_run
     folder = path.parent
-    for name in ("errors", "aq", "rq", "update_cycles"):
+    for name in ("errors", "aq", "rq", "differences", "update_cycles"):
         markdown = (folder / "tables" / f"{name}.md").read_text()
         assert "KITTI segment lengths used: 1, 2 m" in markdown
         assert (folder / "tables" / f"{name}.csv").is_file()
     aq = (folder / "tables" / "aq.md").read_text()
     assert aq.count("**") >= 2  # a best value is marked
+    assert " ± " in aq and "AQ_trans 95 % CI" in aq and "2 runs (replicates)" in aq
+    csv_rows = (folder / "tables" / "errors.csv").read_text().splitlines()
+    assert csv_rows[0].startswith("Replicate,") and len(csv_rows) == 1 + 2 * 6
+    assert "| fixed | AQ_trans |" in (folder / "tables" / "differences.md").read_text()
+    assert len(result["git"]["commit"]) == 40 or result["git"]["commit"] == "unknown"
+    assert result["config"]["protocol"]["replicates"] == 2
+    assert all(
+        "heading_change_deg" in scene
+        for replicate in result["replicates"]
+        for scene in replicate["scenes"].values()
+    )
     rows = result["ablation"]["rows"]
-    assert [row["update_cycles"] for row in rows] == [1, 2] and rows[0]["relative_fps"] == 1.0
+    assert [row["update_cycles"] for row in rows] == [1, 2] and rows[0]["relative_fps"] == [1.0]
     assert "| 1 | 1.00 |" in (folder / "tables" / "update_cycles.md").read_text()
     for name in ("retention_trajectory", "retention_error"):
         assert (folder / "figures" / f"{name}.png").stat().st_size > 1000
-    figure = result["figures"]["relative_step_error_percent"]["dual"]
-    assert figure["frames"] and max(figure["frames"]) <= 3
+    for replicate in result["replicates"]:
+        figure = replicate["figures"]["relative_step_error_percent"]["dual"]
+        assert figure["frames"] and max(figure["frames"]) <= 3
+        assert set(replicate["figures"]["trajectory_xz"]) == set(STRATEGIES)
     logged = {c.kwargs["key"]: c.kwargs for c in wandb.log_table.call_args_list}
     assert set(logged) == {
         "protocol/errors",
         "protocol/aq",
         "protocol/rq",
+        "protocol/differences",
         "protocol/update_cycles",
     }
-    assert logged["protocol/aq"]["columns"] == ["Strategy", "AQ_trans", "AQ_rot"]
+    assert logged["protocol/aq"]["columns"][:3] == ["Strategy", "AQ_trans", "AQ_trans 95 % CI"]
     assert logged["protocol/aq"]["data"][0][0] == "dual"
+    assert "**" not in logged["protocol/aq"]["data"][0][1]
     images = [c.kwargs["images"][0] for c in wandb.log_image.call_args_list]
     assert images == [
         str(folder / "figures" / f"{n}.png") for n in ("retention_trajectory", "retention_error")
     ]
     (metrics,), _ = wandb.log_metrics.call_args
-    assert metrics["protocol/dual/aq_trans"] == result["scores"]["dual"]["aq_trans"]
+    summary = result["summary"]["scores"]["dual"]["aq_trans"]
+    assert metrics["protocol/dual/aq_trans"] == summary["mean"]
     wandb.experiment.finish.assert_called_once()
 
 
 def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol_run, tmp_path):
     cfg, path, result, _ = protocol_run
-    written = {p: p.stat().st_mtime_ns for p in path.parent.glob("runs/*/*/scenes/*/metrics.json")}
-    assert len(written) == 2 * 6 + 1
+    written = {
+        p: p.stat().st_mtime_ns
+        for p in path.parent.glob("replicate_*/runs/*/*/scenes/*/metrics.json")
+    }
+    assert len(written) == 2 * (2 * 6) + 1
     strategy_cfgs = {
         s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
     }
     again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
     assert {p: p.stat().st_mtime_ns for p in written} == written
-    assert again["errors"] == result["errors"] and again["scores"] == result["scores"]
+    assert [r["errors"] for r in again["replicates"]] == [r["errors"] for r in result["replicates"]]
+    assert again["summary"] == result["summary"]
 
 
 def test_unknown_names_are_refused_before_any_run(tmp_path):
@@ -193,3 +252,48 @@ def test_unknown_names_are_refused_before_any_run(tmp_path):
     with pytest.raises(ValueError, match=r"retention_sequence names \['x'\]"):
         run_protocol(cfg, tmp_path / "run", {"dual": None, "fixed": None})
     assert not (tmp_path / "run").exists()
+
+
+class _Stop(Exception):
+    pass
+
+
+@pytest.mark.parametrize("per_replicate", [False, True])
+def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
+    tmp_path, per_replicate
+):
+    cfg = _config(tmp_path)
+    with open_dict(cfg):
+        cfg.protocol.replicate_pretraining = per_replicate
+    calls = []
+
+    def pretrain(run_cfg, triplets, output_dir, loggers):
+        calls.append((run_cfg.seed, output_dir))
+        return output_dir / "pretrain" / "weights.pt"
+
+    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights):
+        calls.append(("execute", run_cfg.seed, output_dir, weights))
+        raise _Stop
+
+    with (
+        mock.patch.object(runner, "build_loggers", return_value=[]),
+        mock.patch.object(runner, "build_pretraining_triplets", return_value=(None, "pre")),
+        mock.patch.object(runner, "pretrain_weights", side_effect=pretrain),
+        mock.patch.object(runner, "_execute", side_effect=execute),
+        pytest.raises(_Stop),
+    ):
+        run_protocol(
+            cfg,
+            tmp_path / "run",
+            {s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES},
+        )
+    run = tmp_path / "run"
+    if per_replicate:
+        weights = run / "replicate_0" / "pretrain" / "weights.pt"
+        assert calls == [
+            (cfg.seed, run / "replicate_0"),
+            ("execute", cfg.seed, run / "replicate_0", weights),
+        ]
+    else:
+        weights = run / "pretrain" / "weights.pt"
+        assert calls == [(cfg.seed, run), ("execute", cfg.seed, run / "replicate_0", weights)]

@@ -1,5 +1,6 @@
 """Logging the protocol's results to the experiment loggers: tables as wandb.Table and figures as
-images where a WandbLogger is configured; AQ and RQ as metrics for every logger."""
+images where a WandbLogger is configured; AQ and RQ (mean over replicates) as metrics for every
+logger."""
 
 from __future__ import annotations
 
@@ -8,32 +9,36 @@ from pathlib import Path
 
 from lightning.pytorch.loggers import Logger, WandbLogger
 
+from continual_slam.evaluation.protocol.figures import FIGURES
 from continual_slam.evaluation.protocol.report import Table
 
-FIGURES = ("retention_trajectory", "retention_error")
 
-
-def score_metrics(scores: Mapping[str, Mapping | None]) -> dict[str, float]:
-    """{"protocol/<strategy>/aq_trans": value, ...} for every strategy with scores."""
+def score_metrics(scores: Mapping[str, Mapping]) -> dict[str, float]:
+    """{"protocol/<strategy>/aq_trans": mean, ...} for every score with a mean; scores: the
+    summary of protocol.json, {strategy: {name: {"mean": ..., ...}}}."""
     return {
-        f"protocol/{strategy}/{name}": float(value)
+        f"protocol/{strategy}/{name}": float(value["mean"])
         for strategy, values in scores.items()
-        if values is not None
         for name, value in values.items()
+        if value["mean"] is not None
     }
 
 
 def publish_results(
     loggers: list[Logger],
     tables: Mapping[str, Table],
-    scores: Mapping[str, Mapping | None],
+    scores: Mapping[str, Mapping],
     figures_dir: Path,
 ) -> None:
     metrics = score_metrics(scores)
     for logger in loggers:
         if isinstance(logger, WandbLogger):
             for name, table in tables.items():
-                logger.log_table(key=f"protocol/{name}", columns=table.columns, data=table.rows)
+                rows = [
+                    [table.cell_text(r, c, marked=False) for c in range(len(table.columns))]
+                    for r in range(len(table.rows))
+                ]
+                logger.log_table(key=f"protocol/{name}", columns=table.columns, data=rows)
             for name in FIGURES:
                 logger.log_image(key=f"protocol/{name}", images=[str(figures_dir / f"{name}.png")])
         if metrics:

@@ -1,8 +1,15 @@
-"""The protocol's tables (paper Tables 3-6) as Markdown with best / second best marked, and CSV.
+"""The protocol's tables (paper Tables 3-6, plus paired differences) as Markdown and CSV.
 
-Ranks compare the values as printed, so equal printed numbers share a mark (the paper bolds
+Every number of a table is a `Replicated` cell: one value per replicate of the protocol. Markdown
+prints it as "mean ± std" (the single value with one replicate), CSV writes one row per
+replicate, so every raw value is kept. AQ / RQ also get a 95 % Student-t interval and the
+per-replicate values, and `differences_table` pairs a reference strategy (dual) with each
+baseline replicate by replicate.
+
+Ranks compare the means as printed, so equal printed numbers share a mark (the paper bolds
 B_expert and CL-SLAM alike where both give 2.50); missing values (None) are printed "--" and
-never ranked.
+never ranked. `build_tables` makes every table from protocol.json's content alone, which is how
+`cslam results render` regenerates the README's tables.
 """
 
 from __future__ import annotations
@@ -16,18 +23,81 @@ from pathlib import Path
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.evaluation.continual_metrics import Stream, format_stream
 from continual_slam.evaluation.kitti_metric import STEP_FRAMES
+from continual_slam.evaluation.statistics import paired_difference, summarize
 
 BEST, SECOND = "best", "second"
 MARKDOWN_MARKS = {BEST: "**{}**", SECOND: "_{}_", "": "{}"}
 MARK_LEGEND = "**bold**: best, _italic_: second best"
 ERROR_FORMAT, AQ_FORMAT, RQ_FORMAT, FPS_FORMAT = ".2f", ".3f", ".1f", ".2f"
 RQ_SCALE = 1e3  # RQ printed x 10^-3, as in the paper
+SCORE_NAMES = ("aq_trans", "aq_rot", "rq_trans", "rq_rot")
+SCORE_LABELS = {
+    "aq_trans": "AQ_trans",
+    "aq_rot": "AQ_rot",
+    "rq_trans": "RQ_trans x 10^-3",
+    "rq_rot": "RQ_rot x 10^-3",
+}
+
+
+@dataclass(frozen=True)
+class Replicated:
+    """One value (or None) per replicate; a Markdown cell prints mean ± sample std."""
+
+    values: tuple[float | None, ...]
+
+    @property
+    def mean(self) -> float | None:
+        return summarize(self.values).mean
+
+    def text(self, fmt: str) -> str:
+        summary = summarize(self.values)
+        if summary.n == 0:
+            return "--"
+        text = format(summary.mean, fmt)
+        if summary.n >= 2:
+            text += f" ± {format(summary.std, fmt)}"
+        if summary.n < len(self.values):
+            text += f" ({summary.n} of {len(self.values)})"
+        return text
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A derived cell: a confidence interval (or None); printed [low, high]."""
+
+    bounds: tuple[float, float] | None
+
+    def text(self, fmt: str) -> str:
+        if self.bounds is None:
+            return "--"
+        return f"[{format(self.bounds[0], fmt)}, {format(self.bounds[1], fmt)}]"
+
+
+@dataclass(frozen=True)
+class PerRun:
+    """A derived cell: every replicate's value, comma separated."""
+
+    values: tuple[float | None, ...]
+
+    def text(self, fmt: str) -> str:
+        return ", ".join("--" if v is None else format(v, fmt) for v in self.values)
+
+
+def replicated(values) -> Replicated:
+    """A Replicated cell from one value or a sequence of values (one per replicate)."""
+    if isinstance(values, Replicated):
+        return values
+    if values is None or isinstance(values, int | float):
+        return Replicated((None if values is None else float(values),))
+    return Replicated(tuple(None if v is None else float(v) for v in values))
 
 
 @dataclass
 class Table:
-    """Column names and rows of cells (str, int, float or None); `formats` maps a column index
-    to the format of its numbers, `marks` holds "best" / "second" / "" per cell."""
+    """Column names and rows of cells (str, int, float, None, Replicated, Interval, PerRun);
+    `formats` maps a column index to the format of its numbers, `marks` holds "best" / "second"
+    / "" per cell. CSV leaves out Interval and PerRun columns and writes one row per replicate
+    (with a "Replicate" column) where the table has Replicated cells."""
 
     title: str
     columns: list[str]
@@ -35,19 +105,27 @@ class Table:
     formats: dict[int, str]
     marks: list[list[str]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    right_aligned: set[int] = field(default_factory=set)  # text columns holding numbers
 
-    def cell_text(self, row: int, column: int) -> str:
+    def cell_text(self, row: int, column: int, marked: bool = True) -> str:
+        """The cell as printed; `marked` wraps best / second best in Markdown emphasis."""
         value = self.rows[row][column]
+        fmt = self.formats.get(column, "")
         if value is None:
             return "--"
-        text = format(value, self.formats[column]) if column in self.formats else str(value)
-        mark = self.marks[row][column] if self.marks else ""
-        return MARKDOWN_MARKS[mark].format(text)
+        if isinstance(value, Replicated | Interval | PerRun):
+            text = value.text(fmt)
+        else:
+            text = format(value, fmt) if column in self.formats else str(value)
+        mark = self.marks[row][column] if self.marks and marked else ""
+        return text if text == "--" else MARKDOWN_MARKS[mark].format(text)
 
-    def to_markdown(self) -> str:
-        align = ["---:" if i in self.formats else ":---" for i in range(len(self.columns))]
-        lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |"]
-        lines.append("| " + " | ".join(align) + " |")
+    def to_markdown(self, heading: bool = True) -> str:
+        """The table with its notes; `heading` puts "### title" first."""
+        numeric = set(self.formats) | self.right_aligned
+        align = ["---:" if i in numeric else ":---" for i in range(len(self.columns))]
+        lines = [f"### {self.title}", ""] if heading else []
+        lines += ["| " + " | ".join(self.columns) + " |", "| " + " | ".join(align) + " |"]
         for r in range(len(self.rows)):
             cells = [self.cell_text(r, c) for c in range(len(self.columns))]
             lines.append("| " + " | ".join(cells) + " |")
@@ -55,12 +133,32 @@ class Table:
         return "\n".join(lines) + "\n"
 
     def to_csv(self) -> str:
-        """Plain values at full precision; empty cells for missing values."""
+        """Plain values at full precision, one row per replicate; empty cells for missing
+        values."""
+        kept = [
+            c
+            for c in range(len(self.columns))
+            if not any(isinstance(row[c], Interval | PerRun) for row in self.rows)
+        ]
+        replicates = max(
+            (len(cell.values) for row in self.rows for cell in row if isinstance(cell, Replicated)),
+            default=0,
+        )
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(self.columns)
+        header = [self.columns[c] for c in kept]
+        writer.writerow(["Replicate", *header] if replicates else header)
+
+        def plain(value, r):
+            if isinstance(value, Replicated):
+                value = value.values[r] if r < len(value.values) else None
+            return "" if value is None else value
+
         for row in self.rows:
-            writer.writerow(["" if value is None else value for value in row])
+            if not replicates:
+                writer.writerow([plain(row[c], 0) for c in kept])
+            for r in range(replicates):
+                writer.writerow([r, *(plain(row[c], r) for c in kept)])
         return out.getvalue()
 
     def write(self, folder: Path, name: str) -> None:
@@ -70,10 +168,11 @@ class Table:
         atomic_write_bytes(folder / f"{name}.csv", self.to_csv().encode())
 
 
-def rank_marks(values: Sequence[float | None], fmt: str, higher_is_better: bool) -> list[str]:
+def rank_marks(values: Sequence, fmt: str, higher_is_better: bool) -> list[str]:
     """ "best" for every value equal (as printed with `fmt`) to the best one, "second" for the
-    next printed value, "" otherwise and for None."""
-    printed = [None if v is None else float(format(v, fmt)) for v in values]
+    next printed value, "" otherwise and for None. Replicated values rank by their mean."""
+    means = [v.mean if isinstance(v, Replicated) else v for v in values]
+    printed = [None if v is None else float(format(v, fmt)) for v in means]
     distinct = sorted({p for p in printed if p is not None}, reverse=higher_is_better)
     marks = {value: mark for value, mark in zip(distinct, (BEST, SECOND), strict=False)}
     return ["" if p is None else marks.get(p, "") for p in printed]
@@ -94,14 +193,30 @@ def _lengths_note(segment_lengths_m: Sequence[float]) -> str:
     return f"KITTI segment lengths used: {lengths} m (a start every {STEP_FRAMES} used frames)."
 
 
+def replicates_note(count: int) -> str:
+    if count == 1:
+        return "1 run: single values, no spread or confidence interval."
+    return f"{count} runs (replicates): mean ± sample standard deviation."
+
+
+def _as_list(value) -> list:
+    """One replicate's value (a mapping or None) as a one-element list; lists unchanged."""
+    return list(value) if isinstance(value, list | tuple) else [value]
+
+
+def _count(cells: Sequence) -> int:
+    return max((len(c.values) for c in cells if isinstance(c, Replicated)), default=1)
+
+
 def errors_table(
     rows: Sequence[tuple[Stream, str]],
-    errors: Mapping[str, Mapping[Stream, Mapping]],
+    errors: Mapping[str, Mapping[Stream, Mapping | Sequence[Mapping]]],
     strategies: Sequence[str],
     segment_lengths_m: Sequence[float],
 ) -> Table:
     """Table 3: per stream (previous scenes, current scene) t_err and r_err of every strategy,
-    ranked within the row (lower is better)."""
+    ranked within the row (lower is better). errors[strategy][stream]: the measured errors of
+    one replicate, or a list of them, one per replicate."""
     columns = ["Used for", "Previous scenes", "Current scene"]
     for strategy in strategies:
         columns += [f"{strategy} t_err [%]", f"{strategy} r_err [deg/100m]"]
@@ -109,17 +224,23 @@ def errors_table(
     for stream, used_for in rows:
         cells: list = [used_for, format_stream(stream[:-1]), stream[-1]]
         for strategy in strategies:
-            measured = errors[strategy][stream]
-            cells += [measured["t_err_percent"], measured["r_err_deg_per_100m"]]
+            measured = _as_list(errors[strategy][stream])
+            cells += [
+                replicated([m["t_err_percent"] for m in measured]),
+                replicated([m["r_err_deg_per_100m"] for m in measured]),
+            ]
         table_rows.append(cells)
     formats = {3 + i: ERROR_FORMAT for i in range(2 * len(strategies))}
+    count = _count([c for row in table_rows for c in row])
     table = Table(
         "Translation and rotation error on the last scene of each stream",
         columns,
         table_rows,
         formats,
         notes=[
-            "t_err in %, r_err in deg/100 m, lower is better; " + MARK_LEGEND + " per row.",
+            "t_err in %, r_err in deg/100 m, lower is better; " + MARK_LEGEND + " per row "
+            "(by the mean).",
+            replicates_note(count),
             _lengths_note(segment_lengths_m),
         ],
     )
@@ -133,51 +254,141 @@ def errors_table(
     return table
 
 
-def aq_table(scores: Mapping[str, Mapping | None], segment_lengths_m: Sequence[float]) -> Table:
-    """Table 4: AQ_trans and AQ_rot per strategy (higher is better)."""
-    rows = [
-        [strategy, *(None if s is None else s[key] for key in ("aq_trans", "aq_rot"))]
-        for strategy, s in scores.items()
-    ]
-    table = Table(
+def _score_values(scores, strategy: str, name: str, scale: float = 1.0) -> Replicated:
+    per_replicate = _as_list(scores[strategy])
+    return replicated([None if s is None else s[name] * scale for s in per_replicate])
+
+
+def _score_table(
+    title: str,
+    names: Sequence[str],
+    scores: Mapping[str, Mapping | Sequence[Mapping | None] | None],
+    blank: Sequence[str],
+    scale: float,
+    fmt: str,
+    notes: list[str],
+) -> Table:
+    """Per strategy the mean ± std of each score; with two replicates or more also its 95 %
+    interval and every replicate's value. Strategies in `blank` print "--"."""
+    count = max((len(_as_list(v)) for v in scores.values()), default=1)
+    columns, formats = ["Strategy"], {}
+    for name in names:
+        label = SCORE_LABELS[name]
+        columns.append(label)
+        formats[len(columns) - 1] = fmt
+        if count >= 2:
+            columns += [f"{label} 95 % CI", f"{label} per run"]
+            formats[len(columns) - 2] = formats[len(columns) - 1] = fmt
+    rows = []
+    for strategy in scores:
+        row: list = [strategy]
+        for name in names:
+            cell = _score_values(scores, strategy, name, scale)
+            if strategy in blank:
+                cell = Replicated((None,) * len(cell.values))
+            row.append(cell)
+            if count >= 2:
+                row += [Interval(summarize(cell.values).ci95), PerRun(cell.values)]
+        rows.append(row)
+    if count >= 2:
+        notes = [*notes, "95 % CI: Student t over the replicates."]
+    table = Table(title, columns, rows, formats, notes=[*notes, replicates_note(count)])
+    value_columns = [i for i, c in enumerate(columns[1:], 1) if c in SCORE_LABELS.values()]
+    _mark_columns(table, value_columns, higher_is_better=True)
+    return table
+
+
+def aq_table(scores: Mapping, segment_lengths_m: Sequence[float]) -> Table:
+    """Table 4: AQ_trans and AQ_rot per strategy (higher is better). scores[strategy]: the
+    continual scores of one replicate (or None), or a list of them."""
+    return _score_table(
         "Adaptation quality (AQ)",
-        ["Strategy", "AQ_trans", "AQ_rot"],
-        rows,
-        {1: AQ_FORMAT, 2: AQ_FORMAT},
-        notes=[
-            "Higher is better; " + MARK_LEGEND + ". -- where a stream has no error.",
+        ("aq_trans", "aq_rot"),
+        scores,
+        [],
+        1.0,
+        AQ_FORMAT,
+        [
+            "Higher is better; " + MARK_LEGEND + " (by the mean). -- where a stream has no error.",
             _lengths_note(segment_lengths_m),
         ],
     )
-    _mark_columns(table, [1, 2], higher_is_better=True)
-    return table
 
 
 def rq_table(
-    scores: Mapping[str, Mapping | None],
-    non_adapting: Sequence[str],
-    segment_lengths_m: Sequence[float],
+    scores: Mapping, non_adapting: Sequence[str], segment_lengths_m: Sequence[float]
 ) -> Table:
     """Table 5: RQ_trans and RQ_rot x 10^-3 per strategy (higher is better); strategies that
     never adapt get "--" (their RQ is zero by construction, as the paper notes)."""
-    rows = []
-    for strategy, s in scores.items():
-        if s is None or strategy in non_adapting:
-            rows.append([strategy, None, None])
-        else:
-            rows.append([strategy, s["rq_trans"] * RQ_SCALE, s["rq_rot"] * RQ_SCALE])
-    notes = ["Higher is better; " + MARK_LEGEND + "."]
+    notes = ["Higher is better; " + MARK_LEGEND + " (by the mean)."]
     if non_adapting:
         notes.append(f"{', '.join(non_adapting)}: no adaptation, so RQ is meaningless (--).")
-    table = Table(
+    return _score_table(
         "Retention quality (RQ)",
-        ["Strategy", "RQ_trans x 10^-3", "RQ_rot x 10^-3"],
-        rows,
-        {1: RQ_FORMAT, 2: RQ_FORMAT},
-        notes=[*notes, _lengths_note(segment_lengths_m)],
+        ("rq_trans", "rq_rot"),
+        scores,
+        non_adapting,
+        RQ_SCALE,
+        RQ_FORMAT,
+        [*notes, _lengths_note(segment_lengths_m)],
     )
-    _mark_columns(table, [1, 2], higher_is_better=True)
-    return table
+
+
+def differences_table(
+    reference: str,
+    scores: Mapping[str, Sequence[Mapping | None]],
+    non_adapting: Sequence[str],
+    segment_lengths_m: Sequence[float],
+) -> Table:
+    """Per baseline and score: reference minus baseline, paired replicate by replicate (same
+    scenes and seed), its mean, 95 % interval and in how many replicates the reference is
+    better (higher scores are better). RQ of a non-adapting strategy is left out."""
+    rows = []
+    count = len(_as_list(scores[reference]))
+    for baseline in scores:
+        if baseline == reference:
+            continue
+        for name in SCORE_NAMES:
+            if name.startswith("rq") and baseline in non_adapting:
+                continue
+            scale = RQ_SCALE if name.startswith("rq") else 1.0
+            a = _score_values(scores, reference, name, scale).values
+            b = _score_values(scores, baseline, name, scale).values
+            paired = paired_difference(a, b, higher_is_better=True)
+            fmt = RQ_FORMAT if name.startswith("rq") else AQ_FORMAT
+            row = [baseline, SCORE_LABELS[name], format_cell(paired.summary.mean, fmt)]
+            if count >= 2:
+                row += [
+                    Interval(paired.summary.ci95).text(fmt),
+                    PerRun(tuple(paired.differences)).text(fmt),
+                ]
+            row.append(f"{paired.a_better} of {paired.summary.n}")
+            rows.append(row)
+    columns = ["Baseline", "Score", f"{reference} - baseline"]
+    if count >= 2:
+        columns += ["95 % CI", "per run"]
+    columns.append(f"{reference} better")
+    notes = [
+        f"Paired differences {reference} minus baseline over the replicates (the same scenes and "
+        "adaptation seed); positive: "
+        + reference
+        + " scores higher (better)."
+        + (" 95 % CI: Student t over the paired differences." if count >= 2 else ""),
+        replicates_note(count),
+        _lengths_note(segment_lengths_m),
+    ]
+    return Table(
+        f"Paired differences, {reference} minus each baseline",
+        columns,
+        rows,
+        {},
+        notes=notes,
+        right_aligned=set(range(2, len(columns))),
+    )
+
+
+def format_cell(value: float | None, fmt: str) -> str:
+    return "--" if value is None else format(value, fmt)
 
 
 def update_cycles_table(
@@ -187,18 +398,23 @@ def update_cycles_table(
     segment_lengths_m: Sequence[float],
 ) -> Table:
     """Table 6: per update-cycle count c its relative frames per second and the errors on each
-    ablation stream. rows: {"update_cycles", "relative_fps", "errors": {stream: measured}}."""
+    ablation stream. rows: {"update_cycles", "relative_fps", "errors": {stream: measured}}, the
+    values of one replicate or lists of them (one per replicate)."""
     columns = ["Updates", "Relative FPS"]
     for stream in streams:
         columns += [f"{format_stream(stream)} t_err [%]", f"{format_stream(stream)} r_err"]
     table_rows = []
     for row in rows:
-        cells: list = [row["update_cycles"], row["relative_fps"]]
+        cells: list = [row["update_cycles"], replicated(row["relative_fps"])]
         for stream in streams:
-            measured = row["errors"][stream]
-            cells += [measured["t_err_percent"], measured["r_err_deg_per_100m"]]
+            measured = _as_list(row["errors"][stream])
+            cells += [
+                replicated([m["t_err_percent"] for m in measured]),
+                replicated([m["r_err_deg_per_100m"] for m in measured]),
+            ]
         table_rows.append(cells)
     formats = {0: "d", 1: FPS_FORMAT, **{2 + i: ERROR_FORMAT for i in range(2 * len(streams))}}
+    count = _count([c for row in table_rows for c in row])
     table = Table(
         f"Update cycles c of {strategy}",
         columns,
@@ -206,9 +422,55 @@ def update_cycles_table(
         formats,
         notes=[
             "Relative FPS: adapted frames per second over that of the first row. t_err in %, "
-            "r_err in deg/100 m; " + MARK_LEGEND + " per error column.",
+            "r_err in deg/100 m; " + MARK_LEGEND + " per error column (by the mean).",
+            replicates_note(count),
             _lengths_note(segment_lengths_m),
         ],
     )
     _mark_columns(table, list(range(2, len(columns))), higher_is_better=False)
     return table
+
+
+def _stream(text: str) -> Stream:
+    return tuple(text.split(" -> "))
+
+
+def build_tables(result: Mapping) -> dict[str, Table]:
+    """Every table of a protocol.json's content: errors, aq, rq, differences (where the
+    reference strategy ran with a baseline), update_cycles (where the ablation ran)."""
+    strategies = list(result["strategies"])
+    lengths_m = list(result["segment_lengths_m"])
+    replicates = result["replicates"]
+    non_adapting = list(result.get("non_adapting_strategies", []))
+    rows = [(tuple(stream), used_for) for stream, used_for in result["table_rows"]]
+    errors = {
+        s: {
+            stream: [rep["errors"][s][format_stream(stream)] for rep in replicates]
+            for stream, _ in rows
+        }
+        for s in strategies
+    }
+    scores = {s: [rep["scores"][s] for rep in replicates] for s in strategies}
+    tables = {
+        "errors": errors_table(rows, errors, strategies, lengths_m),
+        "aq": aq_table(scores, lengths_m),
+        "rq": rq_table(scores, non_adapting, lengths_m),
+    }
+    reference = result.get("reference_strategy")
+    if reference in strategies and len(strategies) > 1:
+        tables["differences"] = differences_table(reference, scores, non_adapting, lengths_m)
+    ablation = result.get("ablation") or {}
+    if ablation.get("rows"):
+        streams = [_stream(s) for s in ablation["streams"]]
+        ablation_rows = [
+            {
+                "update_cycles": row["update_cycles"],
+                "relative_fps": row["relative_fps"],
+                "errors": {_stream(s): v for s, v in row["errors"].items()},
+            }
+            for row in ablation["rows"]
+        ]
+        tables["update_cycles"] = update_cycles_table(
+            ablation["strategy"], ablation_rows, streams, lengths_m
+        )
+    return tables

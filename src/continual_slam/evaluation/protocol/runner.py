@@ -1,21 +1,26 @@
 """The protocol runner: every strategy over every stream AQ and RQ need, then tables and figures.
 
-Per strategy (and update-cycle count of the ablation) the needed streams form a prefix tree
-(plan.plan_runs); each run is one call of run_adaptation in `runs/<strategy>_c<c>/<run>/`, the
-root runs starting fresh from the weights pre-trained once here, the others from their parent
-run's saved state (init_state). Errors are measured on each stream's last scene with
-`protocol.segment_lengths_m`. A stopped protocol resumes: finished scenes are not run again.
+The protocol runs `protocol.replicates` times (replicates.py: other scene instances, seed + r).
+Within replicate r, per strategy (and update-cycle count of the ablation) the needed streams
+form a prefix tree (plan.plan_runs); each run is one call of run_adaptation in
+`replicate_<r>/runs/<strategy>_c<c>/<run>/`, the root runs starting fresh from the pre-trained
+weights, the others from their parent run's saved state (init_state). Errors are measured on each
+stream's last scene with `protocol.segment_lengths_m`. protocol.json holds every raw number, the
+git commit and the resolved config; the tables and figures are drawn from it alone. A stopped
+protocol resumes: finished scenes are not run again.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import subprocess
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -28,6 +33,7 @@ from continual_slam.cli.pretraining_stage import (
     wants_pretraining,
 )
 from continual_slam.evaluation.continual_metrics import Stream, continual_scores, format_stream
+from continual_slam.evaluation.heading import heading_change_deg
 from continual_slam.evaluation.protocol import figures, report
 from continual_slam.evaluation.protocol.measure import (
     load_scene_trajectories,
@@ -41,6 +47,13 @@ from continual_slam.evaluation.protocol.plan import (
     protocol_streams,
 )
 from continual_slam.evaluation.protocol.publish import publish_results
+from continual_slam.evaluation.protocol.replicates import (
+    Replicate,
+    replicate_config,
+    replicates,
+    varies,
+)
+from continual_slam.evaluation.statistics import paired_difference, summarize
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +105,10 @@ def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictCo
         raise ValueError(
             f"protocol.segment_lengths_m must be positive, got {list(protocol.segment_lengths_m)}"
         )
+    replicates(cfg)  # refuses a replicate_scenes table that does not fit
+    count = protocol.ablation.get("replicates")
+    if count is not None and int(count) < 0:
+        raise ValueError(f"protocol.ablation.replicates must be >= 0 or null, got {count}")
 
 
 def run_config(
@@ -120,16 +137,18 @@ def run_config(
     return OmegaConf.create(container)
 
 
-def _needed_streams(cfg: DictConfig, streams: ProtocolStreams) -> dict[Variant, list[Stream]]:
+def _needed_streams(
+    cfg: DictConfig, streams: ProtocolStreams, with_ablation: bool = True
+) -> dict[Variant, list[Stream]]:
     """The streams each variant runs: all rows of Table 3 for every strategy at the configured
-    c, the ablation streams for the ablation strategy at each of its c."""
+    c, the ablation streams for the ablation strategy at each of its c (if `with_ablation`)."""
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     main = [stream for stream, _ in streams.table_streams]
     main.append((pretrain, *protocol.retention_figure.stream))
     needed: dict[Variant, list[Stream]] = {}
     for strategy in protocol.strategies:
         needed[Variant(str(strategy), int(cfg.adaptation.update_cycles))] = list(main)
-    for cycles in protocol.ablation.update_cycles:
+    for cycles in protocol.ablation.update_cycles if with_ablation else []:
         variant = Variant(str(protocol.ablation.strategy), int(cycles))
         ablation = [(pretrain, *stream) for stream in protocol.ablation.streams]
         needed.setdefault(variant, []).extend(ablation)
@@ -213,38 +232,200 @@ def _ablation_rows(cfg: DictConfig, errors: Mapping[Variant, Mapping]) -> list[d
     return rows
 
 
-def _retention_figures(
-    cfg: DictConfig,
-    scenes: Mapping[str, object],
-    scene_dirs_of: Mapping[str, Mapping[Stream, Path]],
-    figures_dir: Path,
+def _figure_numbers(
+    cfg: DictConfig, scene, scene_dirs_of: Mapping[str, Mapping[Stream, Path]]
 ) -> dict:
-    """Fig. 5 and 6 over the retention figure stream; returns their numbers."""
+    """One replicate's numbers of Fig. 5 and 6 over the retention figure stream: bird's-eye
+    x / z of every strategy's estimate and the ground truth, and the relative step errors."""
     protocol = cfg.protocol
     stream = (str(protocol.pretraining), *protocol.retention_figure.stream)
-    scene = scenes[stream[-1]]
-    estimates, step_errors, gt = {}, {}, None
+    trajectories_xz, step_errors, gt = {}, {}, None
     for strategy, scene_dirs in scene_dirs_of.items():
         trajectories = load_scene_trajectories(scene_dirs[stream], scene)
-        estimates[strategy] = trajectories.pred_T_world_cam
+        pred = trajectories.pred_T_world_cam
+        trajectories_xz[strategy] = [pred[:, 0, 3].tolist(), pred[:, 2, 3].tolist()]
         gt = trajectories.gt_T_world_cam
         if gt is not None:
             frames = trajectories.frame_indices[1:]
             keep = frames <= int(protocol.retention_figure.frames)
-            errors = relative_step_errors_percent(gt, trajectories.pred_T_world_cam)
-            step_errors[strategy] = (frames[keep], errors[keep])
-    title = f"{stream[-1]} after {format_stream(stream[:-1])}"
-    figures.plot_retention_trajectories(
-        figures_dir / "retention_trajectory.png", estimates, gt, title
-    )
-    figures.plot_retention_errors(figures_dir / "retention_error.png", step_errors, title)
+            errors = relative_step_errors_percent(gt, pred)
+            step_errors[strategy] = {
+                "frames": frames[keep].tolist(),
+                "error_percent": errors[keep].tolist(),
+            }
     return {
         "stream": list(stream),
-        "relative_step_error_percent": {
-            strategy: {"frames": f.tolist(), "error_percent": e.tolist()}
-            for strategy, (f, e) in step_errors.items()
-        },
+        "ground_truth_xz": None if gt is None else [gt[:, 0, 3].tolist(), gt[:, 2, 3].tolist()],
+        "trajectory_xz": trajectories_xz,
+        "relative_step_error_percent": step_errors,
     }
+
+
+def git_revision(folder: Path | None = None) -> dict:
+    """{"commit": HEAD's hash or "unknown", "dirty": uncommitted changes to tracked files (None
+    where unknown)} of the repository holding `folder` (this package's source by default)."""
+    folder = folder or Path(__file__).resolve().parent
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(
+                ["git", "-C", str(folder), *args], capture_output=True, text=True, timeout=30
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return {"commit": "unknown", "dirty": None}
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
+
+
+def _resolved(cfg: DictConfig) -> dict:
+    try:
+        return OmegaConf.to_container(cfg, resolve=True)
+    except Exception:  # an interpolation only Hydra's job can resolve: keep it unresolved
+        return OmegaConf.to_container(cfg, resolve=False)
+
+
+def _by_stream(measured: Mapping[Stream, dict]) -> dict:
+    return {format_stream(stream): values for stream, values in measured.items()}
+
+
+def _run_replicate(
+    cfg: DictConfig,
+    replicate: Replicate,
+    strategy_cfgs: Mapping[str, DictConfig],
+    output_dir: Path,
+    shared_weights: Path | None,
+    with_ablation: bool,
+) -> tuple[dict, list[dict], ProtocolStreams]:
+    """Every strategy over every needed stream of one replicate in output_dir/replicate_<r>;
+    returns its protocol.json entry, its run records and its streams."""
+    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    rep_cfg = replicate_config(cfg, replicate)
+    rep_dir = output_dir / replicate.folder
+    scenes = {name: instantiate(scene_cfg) for name, scene_cfg in replicate.scene_cfgs.items()}
+    environment_of = {name: str(scene.environment) for name, scene in scenes.items()}
+    streams = protocol_streams(
+        pretrain,
+        list(protocol.adaptation_scenes),
+        list(protocol.retention_sequence),
+        environment_of,
+    )
+    weights = shared_weights
+    if bool(protocol.get("replicate_pretraining", False)) and wants_pretraining(rep_cfg):
+        triplets, _ = build_pretraining_triplets(rep_cfg)
+        weights = pretrain_weights(rep_cfg, triplets, rep_dir, loggers=[])
+    lengths_m = [float(length) for length in protocol.segment_lengths_m]
+    errors: dict[Variant, dict[Stream, dict]] = {}
+    scene_dirs_of: dict[str, dict[Stream, Path]] = {}
+    records = []
+    for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
+        scene_dirs, run_records = _execute(
+            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights
+        )
+        records += [{"replicate": replicate.index, **record} for record in run_records]
+        errors[variant] = {
+            stream: scene_errors(folder, scenes[stream[-1]], lengths_m)
+            for stream, folder in scene_dirs.items()
+        }
+        if variant.update_cycles == int(cfg.adaptation.update_cycles):
+            scene_dirs_of[variant.strategy] = scene_dirs
+    strategies = [str(s) for s in protocol.strategies]
+    main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
+    figure_scene = scenes[str(protocol.retention_figure.stream[-1])]
+    entry = {
+        "replicate": replicate.index,
+        "seed": replicate.seed,
+        "scenes": {
+            name: {
+                "environment": environment_of[name],
+                "scene_name": str(scene.scene_name),
+                "changed": replicate.overrides.get(name, {}),
+                "heading_change_deg": _heading_change(scene),
+            }
+            for name, scene in scenes.items()
+        },
+        "pretrained_weights": None if weights is None else str(weights),
+        "errors": {s: _by_stream(main_errors[s]) for s in strategies},
+        "scores": {s: _scores(main_errors[s], streams) for s in strategies},
+        "figures": _figure_numbers(cfg, figure_scene, {s: scene_dirs_of[s] for s in strategies}),
+    }
+    if with_ablation:
+        entry["ablation_rows"] = [
+            {**row, "errors": _by_stream(row["errors"])} for row in _ablation_rows(cfg, errors)
+        ]
+    return entry, records, streams
+
+
+def _heading_change(scene) -> float | None:
+    gt = getattr(scene, "ground_truth_T_world_cam", None)
+    return None if gt is None else heading_change_deg(np.asarray(gt))
+
+
+def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
+    """Table 6's rows with one value per replicate that ran the ablation."""
+    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    ran = [entry for entry in entries if "ablation_rows" in entry]
+    streams = [format_stream((pretrain, *stream)) for stream in protocol.ablation.streams]
+    rows = []
+    for i, cycles in enumerate(protocol.ablation.update_cycles):
+        per_replicate = [entry["ablation_rows"][i] for entry in ran]
+        rows.append(
+            {
+                "update_cycles": int(cycles),
+                "relative_fps": [row["relative_fps"] for row in per_replicate],
+                "frames_per_second": [row["frames_per_second"] for row in per_replicate],
+                "errors": {s: [row["errors"][s] for row in per_replicate] for s in streams},
+            }
+        )
+    return {
+        "strategy": str(protocol.ablation.strategy),
+        "replicates": [entry["replicate"] for entry in ran],
+        "streams": streams,
+        "rows": rows,
+    }
+
+
+def _score_summary(result: dict) -> dict:
+    """Per strategy and score: every replicate's value, mean, std and 95 % interval; the paired
+    differences of the reference strategy to each baseline."""
+    summary: dict = {"scores": {}, "paired_differences": {}}
+    per_strategy = {
+        s: [rep["scores"][s] for rep in result["replicates"]] for s in result["strategies"]
+    }
+    for strategy, scores in per_strategy.items():
+        summary["scores"][strategy] = {}
+        for name in report.SCORE_NAMES:
+            values = [None if s is None else s[name] for s in scores]
+            stats = summarize(values)
+            summary["scores"][strategy][name] = {
+                "values": values,
+                "n": stats.n,
+                "mean": stats.mean,
+                "std": stats.std,
+                "ci95": None if stats.ci95 is None else list(stats.ci95),
+            }
+    reference = result["reference_strategy"]
+    if reference in per_strategy:
+        for baseline in per_strategy:
+            if baseline == reference:
+                continue
+            summary["paired_differences"][baseline] = {}
+            for name in report.SCORE_NAMES:
+                a = summary["scores"][reference][name]["values"]
+                b = summary["scores"][baseline][name]["values"]
+                paired = paired_difference(a, b, higher_is_better=True)
+                summary["paired_differences"][baseline][name] = {
+                    "differences": paired.differences,
+                    "mean": paired.summary.mean,
+                    "ci95": None if paired.summary.ci95 is None else list(paired.summary.ci95),
+                    "reference_better": paired.a_better,
+                    "n": paired.summary.n,
+                }
+    return summary
 
 
 def run_protocol(
@@ -253,95 +434,73 @@ def run_protocol(
     """Run the protocol of `cfg.protocol` into `output_dir`; returns protocol.json's path.
 
     strategy_cfgs: the `strategy` config node of every strategy named in the protocol.
+    Replicate r runs in output_dir/replicate_<r>/ (see replicates.py); the pre-trained weights
+    are shared (output_dir/pretrain/) unless protocol.replicate_pretraining is set.
     """
     validate_protocol_config(cfg, strategy_cfgs)
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    all_replicates = replicates(cfg)
     output_dir.mkdir(parents=True, exist_ok=True)
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
-    scenes = {str(name): instantiate(protocol.scenes[name]) for name in protocol.scenes}
-    environment_of = {name: str(scene.environment) for name, scene in scenes.items()}
-    streams = protocol_streams(
-        pretrain,
-        list(protocol.adaptation_scenes),
-        list(protocol.retention_sequence),
-        environment_of,
-    )
     weights = None
-    if wants_pretraining(cfg):
+    if not bool(protocol.get("replicate_pretraining", False)) and wants_pretraining(cfg):
         triplets, _ = build_pretraining_triplets(cfg)
         weights = pretrain_weights(cfg, triplets, output_dir, loggers=[])
-    lengths_m = [float(length) for length in protocol.segment_lengths_m]
+    ablation_replicates = protocol.ablation.get("replicates")
+    ablation_count = len(all_replicates) if ablation_replicates is None else ablation_replicates
+    has_ablation = bool(protocol.ablation.update_cycles) and int(ablation_count) > 0
 
-    errors: dict[Variant, dict[Stream, dict]] = {}
-    scene_dirs_of: dict[str, dict[Stream, Path]] = {}
-    records = []
-    for variant, needed in _needed_streams(cfg, streams).items():
-        scene_dirs, run_records = _execute(
-            cfg, strategy_cfgs, variant, plan_runs(needed), output_dir, weights
+    entries, records, streams = [], [], None
+    for replicate in all_replicates:
+        with_ablation = has_ablation and replicate.index < int(ablation_count)
+        entry, run_records, rep_streams = _run_replicate(
+            cfg, replicate, strategy_cfgs, output_dir, weights, with_ablation
         )
+        if streams is not None and rep_streams != streams:
+            raise ValueError(
+                f"replicate {replicate.index} changes the scenes' environments, so its streams "
+                "differ from replicate 0's: a replicate must keep every scene's environment"
+            )
+        streams = rep_streams
+        entries.append(entry)
         records += run_records
-        errors[variant] = {
-            stream: scene_errors(folder, scenes[stream[-1]], lengths_m)
-            for stream, folder in scene_dirs.items()
-        }
-        if variant.update_cycles == int(cfg.adaptation.update_cycles):
-            scene_dirs_of[variant.strategy] = scene_dirs
 
     strategies = [str(s) for s in protocol.strategies]
-    main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
-    scores = {s: _scores(main_errors[s], streams) for s in strategies}
     non_adapting = [
         s
         for s in strategies
         if getattr(get_class(strategy_cfgs[s]._target_), "adapts", True) is False
     ]
-    tables = {
-        "errors": report.errors_table(streams.table_streams, main_errors, strategies, lengths_m),
-        "aq": report.aq_table(scores, lengths_m),
-        "rq": report.rq_table(scores, non_adapting, lengths_m),
-    }
-    ablation_rows = _ablation_rows(cfg, errors) if protocol.ablation.update_cycles else []
-    if ablation_rows:
-        ablation_streams = [(pretrain, *stream) for stream in protocol.ablation.streams]
-        tables["update_cycles"] = report.update_cycles_table(
-            str(protocol.ablation.strategy), ablation_rows, ablation_streams, lengths_m
-        )
-    for name, table in tables.items():
-        table.write(output_dir / "tables", name)
-    figure_numbers = _retention_figures(
-        cfg, scenes, {s: scene_dirs_of[s] for s in strategies}, output_dir / "figures"
-    )
-
-    def by_stream(measured: Mapping[Stream, dict]) -> dict:
-        return {format_stream(stream): values for stream, values in measured.items()}
-
     result = {
+        "format": 2,
+        "git": git_revision(),
         "pretraining": pretrain,
-        "scenes": {
-            name: {"environment": environment_of[name], "scene_name": str(scene.scene_name)}
-            for name, scene in scenes.items()
-        },
-        "segment_lengths_m": lengths_m,
+        "replicates_vary": varies(protocol),
+        "replicate_pretraining": bool(protocol.get("replicate_pretraining", False)),
+        "segment_lengths_m": [float(length) for length in protocol.segment_lengths_m],
         "update_cycles": int(cfg.adaptation.update_cycles),
         "strategies": strategies,
+        "reference_strategy": str(protocol.get("reference_strategy", "dual")),
         "non_adapting_strategies": non_adapting,
         "aq_streams": [list(s) for s in streams.aq_streams],
         "rq_pairs": [[list(s), list(r)] for s, r in streams.rq_pairs],
+        "table_rows": [[list(s), used_for] for s, used_for in streams.table_streams],
         "pretrained_weights": None if weights is None else str(weights),
-        "errors": {s: by_stream(main_errors[s]) for s in strategies},
-        "scores": scores,
-        "ablation": {
-            "strategy": str(protocol.ablation.strategy),
-            "rows": [{**row, "errors": by_stream(row["errors"])} for row in ablation_rows],
-        },
-        "figures": figure_numbers,
+        "replicates": entries,
+        "ablation": _ablation_summary(cfg, entries) if has_ablation else None,
         "runs": records,
+        "config": _resolved(cfg),
     }
+    result["summary"] = _score_summary(result)
     path = output_dir / "protocol.json"
     atomic_write_bytes(path, (json.dumps(result, indent=2) + "\n").encode())
-    publish_results(loggers, tables, scores, output_dir / "figures")
+    tables = report.build_tables(result)
+    for name, table in tables.items():
+        table.write(output_dir / "tables", name)
+    figures.draw_figures(result, output_dir / "figures")
+    publish_results(loggers, tables, result["summary"]["scores"], output_dir / "figures")
     for name in tables:
         print((output_dir / "tables" / f"{name}.md").read_text())
     return path

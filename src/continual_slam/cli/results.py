@@ -1,0 +1,74 @@
+"""`cslam results render [--check] [--figures]`: the README's and docs' results tables (and
+figures) regenerated from the committed docs/results/<name>/protocol.json files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Add the `results` subcommand to the `cslam` parser."""
+    parser = subparsers.add_parser(
+        "results",
+        help="results tables in the docs, generated from committed protocol.json files",
+        description="Markdown blocks between <!-- results:<name>:<table> begin --> and "
+        "<!-- results:<name>:<table> end --> are made from <results-dir>/<name>/protocol.json "
+        "(tables: errors, aq, rq, differences, update_cycles).",
+    )
+    actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    render = actions.add_parser("render", help="rewrite the generated blocks (or --check them)")
+    render.add_argument(
+        "files", nargs="*", type=Path, help="Markdown files (default: README.md and docs/*.md)"
+    )
+    render.add_argument("--root", type=Path, default=Path("."), help="repository root")
+    render.add_argument(
+        "--results-dir",
+        type=Path,
+        default=None,
+        help="folder of <name>/protocol.json (default: <root>/docs/results)",
+    )
+    render.add_argument(
+        "--check",
+        action="store_true",
+        help="write nothing; exit 1 listing every block that differs from its protocol.json",
+    )
+    render.add_argument(
+        "--figures",
+        action="store_true",
+        help="also re-draw <results-dir>/<name>/figures/*.png from each protocol.json",
+    )
+    render.set_defaults(handler=_render)
+
+
+def _render(args: argparse.Namespace) -> int:
+    from continual_slam.evaluation.protocol.figures import draw_figures
+    from continual_slam.evaluation.protocol.render import (
+        default_markdown_files,
+        load_results,
+        render_files,
+    )
+
+    root = args.root
+    results_dir = args.results_dir or root / "docs" / "results"
+    try:
+        label = results_dir.resolve().relative_to(root.resolve()).as_posix()
+    except ValueError:
+        label = results_dir.as_posix()
+    files = args.files or default_markdown_files(root)
+    problems = render_files(files, results_dir, check=args.check, results_dir_label=label)
+    if args.figures and not args.check:
+        for name, result in load_results(results_dir).items():
+            for path in draw_figures(result, results_dir / name / "figures"):
+                print(f"drew {path}")
+    for problem in problems:
+        print(problem, file=sys.stderr)
+    if problems:
+        what = "differ" if args.check else "could not be rendered"
+        print(
+            f"{len(problems)} results block(s) {what}; run `cslam results render`", file=sys.stderr
+        )
+        return 1
+    print(f"{len(files)} file(s) {'checked' if args.check else 'rendered'}")
+    return 0

@@ -1,0 +1,61 @@
+"""The protocol's scene instances: every replicate's scenes turn, sizes and replicates as the
+experiment files state. Poses only (no rendering)."""
+
+import pytest
+from tests.testing.configs import compose_config
+
+from continual_slam.evaluation.heading import heading_change_deg
+from continual_slam.evaluation.protocol.replicates import replicates, varies
+from continual_slam.synthetic.scene import SyntheticScene
+
+MIN_TURN_DEG = 60.0
+
+
+def _route_poses(scene_cfg: dict):
+    """A SyntheticSceneDataset config's ground truth, planned without rendering a frame."""
+    assert scene_cfg["_target_"].endswith("SyntheticSceneDataset")
+    scene = SyntheticScene(
+        scene_cfg["environment"], scene_cfg["scene"], scene_cfg["num_frames"], 32, 96
+    )
+    return scene.T_world_cam
+
+
+def test_every_configured_scene_instance_of_the_protocol_turns_60_degrees_or_more():
+    cfg = compose_config("train", ["experiment=protocol"])
+    listed = len(cfg.protocol.replicate_scenes)
+    assert cfg.protocol.replicates == 3 and listed >= 3
+    turns = {}
+    for replicate in replicates(cfg, count=listed):
+        for scene_cfg in replicate.scene_cfgs.values():
+            key = (scene_cfg["environment"]["name"], scene_cfg["scene"])
+            turns[key] = heading_change_deg(_route_poses(scene_cfg))
+    straight = {key: round(turn) for key, turn in turns.items() if turn < MIN_TURN_DEG}
+    assert not straight, f"scene instances turning less than {MIN_TURN_DEG} deg: {straight}"
+    # within a replicate the two scenes of an environment are different instances
+    for replicate in replicates(cfg, count=listed):
+        assert replicate.overrides["k1"] != replicate.overrides["k2"]
+        assert replicate.overrides["r1"] != replicate.overrides["r2"]
+
+
+def test_the_default_size_and_the_48x160_variant():
+    cfg = compose_config("train", ["experiment=protocol"])
+    assert (cfg.stream.height, cfg.stream.width, cfg.stream.num_frames) == (32, 96, 100)
+    assert cfg.protocol.ablation.replicates == 1
+    large = compose_config("train", ["experiment=protocol_48x160"])
+    assert (large.stream.height, large.stream.width, large.stream.num_frames) == (48, 160, 100)
+    assert large.protocol.replicate_scenes == cfg.protocol.replicate_scenes
+    assert replicates(large)[1].scene_cfgs["k1"]["height"] == 48
+
+
+@pytest.mark.parametrize(
+    ("experiment", "count", "vary"),
+    [
+        ("protocol_smoke", 2, "scenes and seed"),
+    ],
+)
+def test_the_smoke_protocol_replicates_scenes_and_seeds(experiment, count, vary):
+    cfg = compose_config("train", [f"experiment={experiment}"])
+    reps = replicates(cfg)
+    assert len(reps) == count and varies(cfg.protocol) == vary
+    assert [r.seed for r in reps] == [cfg.seed + r for r in range(count)]
+    assert reps[0].scene_cfgs["k1"]["scene"] != reps[1].scene_cfgs["k1"]["scene"]
