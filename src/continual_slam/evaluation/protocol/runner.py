@@ -429,15 +429,21 @@ def _score_summary(result: dict) -> dict:
 
 
 def run_protocol(
-    cfg: DictConfig, output_dir: Path, strategy_cfgs: Mapping[str, DictConfig]
+    cfg: DictConfig,
+    output_dir: Path,
+    strategy_cfgs: Mapping[str, DictConfig],
+    command: str | None = None,
 ) -> Path:
     """Run the protocol of `cfg.protocol` into `output_dir`; returns protocol.json's path.
 
-    strategy_cfgs: the `strategy` config node of every strategy named in the protocol.
+    strategy_cfgs: the `strategy` config node of every strategy named in the protocol;
+    command: the command line that started it, recorded in protocol.json (with this call's
+    wall time: a resumed protocol counts only the part run by its last call).
     Replicate r runs in output_dir/replicate_<r>/ (see replicates.py); the pre-trained weights
     are shared (output_dir/pretrain/) unless protocol.replicate_pretraining is set.
     """
     validate_protocol_config(cfg, strategy_cfgs)
+    started = time.perf_counter()
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     all_replicates = replicates(cfg)
     output_dir.mkdir(parents=True, exist_ok=True)
@@ -476,6 +482,7 @@ def run_protocol(
     result = {
         "format": 2,
         "git": git_revision(),
+        "command": command,
         "pretraining": pretrain,
         "replicates_vary": varies(protocol),
         "replicate_pretraining": bool(protocol.get("replicate_pretraining", False)),
@@ -494,6 +501,7 @@ def run_protocol(
         "config": _resolved(cfg),
     }
     result["summary"] = _score_summary(result)
+    result["wall_seconds"] = time.perf_counter() - started
     path = output_dir / "protocol.json"
     atomic_write_bytes(path, (json.dumps(result, indent=2) + "\n").encode())
     tables = report.build_tables(result)
