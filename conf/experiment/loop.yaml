@@ -38,6 +38,8 @@ slam:
     search_every: 1
     cooldown: 10
     similarity_threshold: 0.95
-  verifier:                   # measured: all 14 candidates above 0.95 were true revisits (0.3-1.2 m
-    max_photometric_error: 0.35  # apart), with photometric errors 0.22-0.30 under the PoseNet's
-                              # wide-baseline loop transform; the default 0.15 rejected all of them
+  verifier:                   # measured with the absolute threshold: all 14 candidates above
+    threshold: absolute       # 0.95 were true revisits (0.3-1.2 m apart), with photometric
+    max_photometric_error: 0.35  # errors 0.22-0.30 under the PoseNet's wide-baseline loop
+                              # transform; 0.15 rejected all of them. The relative default
+                              # (conf/slam/gtsam.yaml) is not yet measured on this scene.

@@ -2,14 +2,9 @@
 # The whole pipeline in about a minute on tiny images: python train.py experiment=smoke
 # Pre-training stage, two deployment scenes of the paper's stream and a short loop scene (laps
 # round one block, revisits from frame 68). The numbers mean nothing: the networks are barely
-# trained. With the pose-graph backend the loop scene exercises detection, verification,
-# optimisation and the map once the loop settings fit an 80-frame scene and untrained networks:
-# the defaults exclude the last 250 frames and expect ImageNet LoopNet features; here the
-# encoder's features score true revisits 0.90-0.97 against <= 0.84 elsewhere, and untrained
-# depth and pose give every candidate a photometric error of 0.3-0.4, so verification is relaxed:
-#   python train.py experiment=smoke slam=gtsam slam.detector.exclude_recent=30 \
-#       slam.detector.search_every=1 slam.detector.cooldown=5 \
-#       slam.detector.similarity_threshold=0.9 slam.verifier.max_photometric_error=0.5
+# trained. With the pose-graph backend (detection, verification, optimisation and the map on the
+# loop scene): python train.py experiment=smoke_slam, which adds the loop settings this scene
+# and untrained networks need (conf/experiment/smoke_slam.yaml).
 dataset:
   num_frames: 8
   height: 32

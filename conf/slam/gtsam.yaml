@@ -17,7 +17,16 @@ detector:
 
 verifier:
   _target_: continual_slam.slam.PhotometricVerifier
-  max_photometric_error: 0.15 # mean 0.85 SSIM + 0.15 L1 error of the warped earlier image
+  # The warped earlier image's mean 0.85 SSIM + 0.15 L1 error is held against
+  #   relative: max_error_ratio x the scene's odometry-step error (running median of the last
+  #             reference_window steps, warped with the same DepthNet and PoseNet): a loop must
+  #             explain the later image as well as the previous frame does (README "Loop
+  #             closure" measures it), or
+  #   absolute: max_photometric_error, whatever the networks.
+  threshold: relative
+  max_error_ratio: 1.05
+  max_photometric_error: 0.15
+  reference_window: 20        # odometry steps (keyframes and candidate frames) in the median
   min_overlap: 0.5            # fraction of later-frame pixels that must land in the earlier image
   max_translation_m: 10.0     # longer loop transforms are not believed
 

@@ -28,14 +28,8 @@ def test_smoke_multirun_pretrains_once_and_deploys_every_strategy_over_the_strea
         sys.executable,
         "train.py",
         "-m",
-        "experiment=smoke",
+        "experiment=smoke_slam",  # the smoke through slam=gtsam with its loop settings
         "strategy=dual,fixed",
-        "slam=gtsam",  # the loop settings of conf/experiment/smoke.yaml's comment
-        "slam.detector.exclude_recent=30",
-        "slam.detector.search_every=1",
-        "slam.detector.cooldown=5",
-        "slam.detector.similarity_threshold=0.9",
-        "slam.verifier.max_photometric_error=0.5",
         "logger=csv",
         f"stream.cache_dir={tmp_path / 'scenes'}",
         f"pretraining.cache_dir={tmp_path / 'pretrained'}",

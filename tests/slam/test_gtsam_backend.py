@@ -102,6 +102,13 @@ def test_loop_closure_lowers_the_ate_of_a_loop_scene(loop_scene, tmp_path, optim
     first = next(loop for loop in report["loops"] if loop["reason"] == ACCEPTED)
     assert {"frame_earlier", "frame_later", "similarity", "weight"} <= set(first)
     assert 0 < first["weight"] <= 1
+    for loop in report["loops"]:  # judged against the scene's own odometry steps
+        assert loop["reference_error"] > 0
+        if loop["max_error"] is not None:
+            ratio = backend.verifier.max_error_ratio
+            assert loop["max_error"] == pytest.approx(ratio * loop["reference_error"])
+            accepted = loop["photometric_error"] <= loop["max_error"]
+            assert accepted == (loop["reason"] == ACCEPTED)
     np.testing.assert_allclose(
         read_kitti_poses(tmp_path / "trajectory_odometry.txt"), T_odometry, atol=1e-6
     )

@@ -6,6 +6,7 @@ from hydra.utils import get_class
 from omegaconf import DictConfig
 
 from continual_slam.registry import REGISTRIES
+from continual_slam.slam.loop_verification import THRESHOLDS
 
 
 def _check_registered(node, group: str, kind: str, singular: str) -> None:
@@ -25,6 +26,31 @@ def _check_registered(node, group: str, kind: str, singular: str) -> None:
         raise ValueError(
             f"{group}._target_ {target!r} is not a registered {singular}; "
             f"registered: {', '.join(registry.names())}"
+        )
+
+
+def _check_verifier(slam) -> None:
+    """slam.verifier (gtsam backend): a known threshold kind and a positive value for it."""
+    verifier = None if slam is None else slam.get("verifier")
+    if verifier is None:
+        return
+    threshold = str(verifier.get("threshold", "relative"))
+    if threshold not in THRESHOLDS:
+        raise ValueError(
+            f"slam.verifier.threshold must be 'relative' (max_error_ratio times the scene's "
+            f"odometry-step photometric error) or 'absolute' (max_photometric_error), got "
+            f"{threshold!r}"
+        )
+    key = "max_error_ratio" if threshold == "relative" else "max_photometric_error"
+    if verifier.get(key) is None or not float(verifier.get(key)) > 0:
+        raise ValueError(
+            f"slam.verifier.{key} must be positive for threshold={threshold}, got "
+            f"{verifier.get(key)}"
+        )
+    if threshold == "relative" and int(verifier.get("reference_window", 1)) < 1:
+        raise ValueError(
+            "slam.verifier.reference_window (odometry steps in the running median) must be at "
+            f"least 1, got {verifier.reference_window}"
         )
 
 
@@ -99,6 +125,7 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
     _check_registered(cfg.get("strategy"), "strategy", "strategies", "strategy")
     _check_registered(cfg.get("buffer"), "buffer", "buffers", "replay buffer")
     _check_registered(cfg.get("slam"), "slam", "slam", "SLAM backend")
+    _check_verifier(cfg.get("slam"))
     for key in ("pretraining_scenes", "scenes"):
         for position, scene in enumerate(cfg.stream.get(key) or []):
             _check_registered(scene, f"stream.{key}[{position}]", "datasets", "dataset")

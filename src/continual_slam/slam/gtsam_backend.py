@@ -3,7 +3,9 @@
 Per used frame: an odometry edge enters the graph, the frame's place descriptor is compared with
 the scene's earlier ones, and a proposed loop gets its transform from the PoseNet, is verified
 photometrically with the DepthNet's depth, and enters the graph as a robust edge, after which the
-graph is optimised. Every ``keyframe_every``-th frame's depth goes into the dense map.
+graph is optimised. Every ``keyframe_every``-th frame's depth goes into the dense map. Whenever
+a frame's depth is computed (keyframes, candidates) its odometry step is warped too, and that
+error feeds the scene's reference for the verifier's relative threshold.
 """
 
 from __future__ import annotations
@@ -34,8 +36,9 @@ from continual_slam.slam.loop_detector import (
     LoopNet,
     build_descriptor,
 )
-from continual_slam.slam.loop_verification import ACCEPTED, PhotometricVerifier
+from continual_slam.slam.loop_verification import ACCEPTED, PhotometricVerifier, warp_error
 from continual_slam.slam.pose_graph import PoseGraph
+from continual_slam.slam.reference_error import OdometryErrorReference
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +59,9 @@ def loop_transform(pose_net: nn.Module, image_earlier: Tensor, image_later: Tens
 class LoopRecord:
     """One loop candidate as loops.json lists it: scene frame indices and graph keys of both
     frames, similarity, verdict (``accepted`` or the rejection reason), the verification's
-    numbers and the loop transform T_earlier_later (None when not finite)."""
+    numbers (reference_error: the scene's odometry-step error then; max_error: the threshold the
+    photometric error was held against) and the loop transform T_earlier_later (None when not
+    finite)."""
 
     frame_earlier: int
     frame_later: int
@@ -66,6 +71,8 @@ class LoopRecord:
     reason: str
     photometric_error: float | None
     overlap: float | None
+    reference_error: float | None
+    max_error: float | None
     T_earlier_later: list[list[float]] | None
 
     @property
@@ -142,6 +149,7 @@ class GtsamBackend(SlamBackend):
         self.graph = self.pose_graph_factory()
         self.detector.reset()
         self.dense_map.reset()
+        self.reference = OdometryErrorReference(self.verifier.reference_window)
         self._indices: list[int] = []
         self._odometry: list[np.ndarray] = []
         self._images: list[Tensor] = []
@@ -187,8 +195,22 @@ class GtsamBackend(SlamBackend):
             depth = self._depth_net(image).depth[0] if keyframe or candidate else None
             if keyframe:
                 self.dense_map.add_keyframe(key, frame.image, depth, frame.K)
+            if depth is not None and T_prev_cur is not None:
+                self._add_reference(frame, image, depth, T_prev_cur)
             if candidate is not None:
                 self._consider_loop(candidate, frame, image, depth)
+
+    def _add_reference(
+        self, frame: Frame, image: Tensor, depth: Tensor, T_prev_cur: np.ndarray
+    ) -> None:
+        """The odometry step's own warp error (previous used frame into this one)."""
+        image_prev = self._images[-2].to(image.device).float() / 255.0
+        valid_mask = None if frame.valid_mask is None else frame.valid_mask.to(image.device)
+        error, _ = warp_error(
+            image[0], image_prev, depth, frame.K.to(image.device), T_prev_cur, valid_mask
+        )
+        if error is not None:
+            self.reference.add(error)
 
     def _consider_loop(
         self, candidate: LoopCandidate, frame: Frame, image: Tensor, depth: Tensor
@@ -198,8 +220,15 @@ class GtsamBackend(SlamBackend):
         image_earlier = self._images[j].to(image.device).float()[None] / 255.0
         T_earlier_later = loop_transform(self._pose_net, image_earlier, image)
         valid_mask = None if frame.valid_mask is None else frame.valid_mask.to(image.device)
+        reference_error = self.reference.value()
         check = self.verifier(
-            image[0], image_earlier[0], depth, frame.K.to(image.device), T_earlier_later, valid_mask
+            image[0],
+            image_earlier[0],
+            depth,
+            frame.K.to(image.device),
+            T_earlier_later,
+            valid_mask,
+            reference_error=reference_error,
         )
         finite = bool(np.all(np.isfinite(T_earlier_later)))
         self.loops.append(
@@ -212,6 +241,8 @@ class GtsamBackend(SlamBackend):
                 reason=check.reason,
                 photometric_error=check.photometric_error,
                 overlap=check.overlap,
+                reference_error=reference_error,
+                max_error=check.max_error,
                 T_earlier_later=T_earlier_later.tolist() if finite else None,
             )
         )
@@ -228,16 +259,19 @@ class GtsamBackend(SlamBackend):
         self.graph.optimize()
         self.detector.accepted(candidate)
         log.info(
-            "loop closed between frames %d and %d (similarity %.3f, photometric error %.3f)",
+            "loop closed between frames %d and %d (similarity %.3f, photometric error %.3f <= "
+            "%.3f)",
             self._indices[j],
             self._indices[i],
             candidate.similarity,
             check.photometric_error,
+            check.max_error,
         )
 
     def state_dict(self) -> dict:
         """The scene so far: frame indices, chained odometry (N, 4, 4) float64, the kept images
-        (3, H, W) uint8, the loop records (asdict) and the graph's, detector's and map's states.
+        (3, H, W) uint8, the loop records (asdict) and the graph's, detector's, map's and
+        odometry-error reference's states.
         The images make it about 3 H W bytes per used frame."""
         _, odometry = self.odometry_trajectory()
         return {
@@ -249,18 +283,29 @@ class GtsamBackend(SlamBackend):
             "graph": self.graph.state_dict(),
             "detector": self.detector.state_dict(),
             "dense_map": self.dense_map.state_dict(),
+            "reference": self.reference.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         check_state(
             state,
             type(self).__name__,
-            ("indices", "odometry", "images", "loops", "graph", "detector", "dense_map"),
+            (
+                "indices",
+                "odometry",
+                "images",
+                "loops",
+                "graph",
+                "detector",
+                "dense_map",
+                "reference",
+            ),
         )
         graph = self.pose_graph_factory()
         graph.load_state_dict(state["graph"])
         self.detector.load_state_dict(state["detector"])
         self.dense_map.load_state_dict(state["dense_map"])
+        self.reference.load_state_dict(state["reference"])
         odometry = poses_from_state(state["odometry"])
         lengths = {
             "indices": len(state["indices"]),

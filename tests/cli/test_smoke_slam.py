@@ -1,0 +1,62 @@
+"""`python train.py experiment=smoke_slam`: the smoke through the pose-graph backend closes the
+loop scene's loop and writes a non-empty map, with no hand-typed overrides."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from tests.testing.configs import compose_config
+
+from continual_slam.cli.validation import validate_adaptation_config
+from continual_slam.slam.dense_map import read_ply
+
+LOOP_SCENE = "02_smoke_loop_smoke_loop_00"
+
+
+# About 45 s on the 2-core machine. strategy=fixed (no online updates) keeps it short; the
+# verifier's threshold follows the networks' own odometry error, so it is the same check.
+def test_smoke_slam_accepts_its_loop_and_writes_a_map(repo_root, tmp_path):
+    run_dir = tmp_path / "run"
+    command = [
+        sys.executable,
+        "train.py",
+        "experiment=smoke_slam",
+        "strategy=fixed",
+        "logger=none",
+        f"stream.cache_dir={tmp_path / 'scenes'}",
+        f"pretraining.cache_dir={tmp_path / 'pretrained'}",
+        f"hydra.run.dir={run_dir}",
+        "trainer.enable_progress_bar=false",
+    ]
+    env = {**os.environ, "HYDRA_FULL_ERROR": "1", "OMP_NUM_THREADS": "1"}
+    result = subprocess.run(
+        command, cwd=repo_root, capture_output=True, text=True, timeout=300, env=env
+    )
+    assert result.returncode == 0, result.stderr[-4000:]
+    folder = run_dir / "scenes" / LOOP_SCENE
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["loops_accepted"] >= 1, metrics
+    loops = json.loads((folder / "loops.json").read_text())["loops"]
+    for loop in loops:
+        if loop["reason"] == "accepted":  # the second lap (from frame 68) revisits the first
+            assert loop["frame_later"] >= 68 and loop["frame_earlier"] <= 15, loop
+    points, _ = read_ply(folder / "map.ply")
+    assert len(points) == metrics["map_points"] > 0
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("slam.verifier.threshold=fixed", "must be 'relative'"),
+        ("slam.verifier.max_error_ratio=0", "max_error_ratio must be positive"),
+        ("slam.verifier.reference_window=0", "reference_window"),
+    ],
+)
+def test_bad_verifier_settings_are_refused(override, message):
+    cfg = compose_config("train", ["experiment=smoke_slam", override])
+    with pytest.raises(ValueError, match=message):
+        validate_adaptation_config(cfg)
