@@ -4,20 +4,10 @@ export loads through their own ``load_model``."""
 
 import pytest
 import torch
+from tests.testing import authors_clslam
+from tests.testing.weights import randomise
 
 from continual_slam.networks import DepthNet, PoseNet, load_clslam_weights, save_clslam_weights
-from tests.testing import authors_clslam
-
-
-def _randomise(module):
-    """Non-trivial weights and batch-norm statistics, so that a misplaced tensor shows."""
-    with torch.no_grad():
-        for name, tensor in module.state_dict().items():
-            if name.endswith("running_var"):
-                tensor.uniform_(0.5, 1.5)
-            elif tensor.is_floating_point():
-                tensor.normal_(0.0, 0.05)
-    return module.eval()
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +30,7 @@ def _assert_close_outputs(ours_depth, ours_pose, theirs, images):
 @torch.no_grad()
 def test_release_saved_by_the_authors_code_imports(tmp_path, images):
     torch.manual_seed(12)
-    models = {name: _randomise(m) for name, m in authors_clslam.build_models().items()}
+    models = {name: randomise(m) for name, m in authors_clslam.build_models().items()}
     assert models["pose_decoder"].pose_2.weight.shape == (12, 256, 1, 1)
     folder = authors_clslam.save_like_save_model(models, tmp_path / "release", 192, 640)
     depth_net, pose_net = DepthNet().eval(), PoseNet().eval()
@@ -52,7 +42,7 @@ def test_release_saved_by_the_authors_code_imports(tmp_path, images):
 @torch.no_grad()
 def test_export_loads_in_the_authors_load_model(tmp_path, images):
     torch.manual_seed(13)
-    depth_net, pose_net = _randomise(DepthNet()), _randomise(PoseNet())
+    depth_net, pose_net = randomise(DepthNet()), randomise(PoseNet())
     folder = tmp_path / "export"
     save_clslam_weights(folder, depth_net, pose_net)
     assert sorted(p.name for p in folder.iterdir()) == sorted(
@@ -75,7 +65,10 @@ def test_six_channel_pose_decoder_is_refused_with_the_reason(tmp_path):
     save_clslam_weights(folder, DepthNet(), PoseNet())
     pose_file = folder / "pose_decoder.pth"
     state = torch.load(pose_file, weights_only=True)
-    state["pose_2.weight"], state["pose_2.bias"] = state["pose_2.weight"][:6], state["pose_2.bias"][:6]
+    state["pose_2.weight"], state["pose_2.bias"] = (
+        state["pose_2.weight"][:6],
+        state["pose_2.bias"][:6],
+    )
     torch.save(state, pose_file)
     depth_net = DepthNet()
     before = {k: v.clone() for k, v in depth_net.state_dict().items()}

@@ -12,6 +12,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 import torchvision
+from tests.testing.weights import randomise
 from torch import nn
 
 from continual_slam.networks import (
@@ -109,25 +110,14 @@ class M2PoseDecoder(nn.Module):
         return out[:, :3], out[:, 3:]
 
 
-def _randomise(module):
-    """Non-trivial weights and batch-norm statistics, so that a misplaced tensor shows."""
-    with torch.no_grad():
-        for name, tensor in module.state_dict().items():
-            if name.endswith("running_var"):
-                tensor.uniform_(0.5, 1.5)
-            elif tensor.is_floating_point():
-                tensor.normal_(0.0, 0.05)
-    return module.eval()
-
-
 @pytest.fixture(scope="module")
 def reference():
     torch.manual_seed(1)
     return {
-        "encoder": _randomise(M2Encoder()),
-        "depth": _randomise(M2DepthDecoder()),
-        "pose_encoder": _randomise(M2Encoder(num_input_images=2)),
-        "pose": _randomise(M2PoseDecoder()),
+        "encoder": randomise(M2Encoder()),
+        "depth": randomise(M2DepthDecoder()),
+        "pose_encoder": randomise(M2Encoder(num_input_images=2)),
+        "pose": randomise(M2PoseDecoder()),
     }
 
 
@@ -140,7 +130,7 @@ def fresh_nets():
 @pytest.fixture(scope="module")
 def source_nets():
     torch.manual_seed(3)
-    return _randomise(DepthNet()), _randomise(PoseNet())
+    return randomise(DepthNet()), randomise(PoseNet())
 
 
 def _clslam_layout(reference):
