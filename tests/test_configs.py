@@ -48,7 +48,7 @@ def test_every_option_composes_with_train(group, option):
 
 
 #: experiments that choose a deployment-only group (slam), which pretrain.yaml does not have
-DEPLOYMENT_ONLY_EXPERIMENTS = {"loop"}
+DEPLOYMENT_ONLY_EXPERIMENTS = {"loop", "smoke_slam"}
 
 
 @pytest.mark.parametrize("group", ["dataset", "model", "loss", "trainer", "logger", "experiment"])

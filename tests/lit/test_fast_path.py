@@ -31,10 +31,14 @@ HEIGHT, WIDTH, CYCLES, FRAMES = 32, 96, 3, 6
 REPLAY_ENVIRONMENTS = 2
 TOLERANCE = 1e-5
 LR = 1e-4
-# channels_last sums the convolutions in another order; over the 24 Adam steps of two scenes
-# the rounding grows to a few learning rates on the weights (measured: weights 3.6e-4, losses
-# 9.6e-5, poses 2.5e-6), as a sign flip of a near-zero gradient moves a weight by 2 LR.
-CHANNELS_LAST_TOLERANCE = 10 * LR
+# channels_last and split_replay sum in another order (the convolutions' memory layout; the
+# online sample's batch apart from the replayed ones); over the 24 Adam steps of two scenes the
+# rounding grows to about a learning rate on the weights, as a sign flip of a near-zero gradient
+# moves a weight by up to 2 LR. Measured: channels_last weights 3.6e-4, losses 9.6e-5, poses
+# 2.5e-6; split_replay (dual) weights 6.4e-5, losses 9.3e-6, poses 2.1e-9 with the velocity
+# loss averaged over the sources (1.4e-6, 3e-8, 9e-9 with the sum: which gradients sit near
+# zero is chaotic).
+REORDERED_SUM_TOLERANCE = 10 * LR
 
 
 def _scene(seed: int, environment: str = "toy", num_frames: int = FRAMES) -> ToyScene:
@@ -96,7 +100,11 @@ def _deploy(strategy, fast_path, scenes=(1, 2), callbacks=()):
         _, T_world_cam = module.slam.odometry_trajectory()
         steps.append(np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:])
         for _, metrics in logger.history:
-            keys = sorted(k for k in metrics if k.endswith("/loss") or k.endswith("/photometric"))
+            keys = sorted(
+                k
+                for k in metrics
+                if k.endswith(("/loss_first_cycle", "/loss_last_cycle", "/photometric"))
+            )
             if keys:
                 losses.append([metrics[k] for k in keys])
     return np.concatenate(steps), np.array(losses)
@@ -132,8 +140,8 @@ def test_fast_and_naive_paths_give_the_same_poses_losses_and_weights(name, optio
     if fast_strategy.updating_learners():
         assert len(fast[1]) == 2 * (FRAMES - 2)  # every frame from the third adapts
     atol = 0.0 if options == FastPathOptions() else TOLERANCE
-    if options.channels_last:
-        atol = CHANNELS_LAST_TOLERANCE
+    if options.channels_last or options.split_replay:
+        atol = REORDERED_SUM_TOLERANCE
     _assert_same_results(fast_strategy, fast, naive_strategy, naive, atol)
 
 
