@@ -38,6 +38,9 @@ from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 ENVIRONMENT = "bench"
 
+# the per-frame losses the online module logs for every adapting learner
+_LOSS_KEYS = ("/loss_first_cycle", "/loss_last_cycle")
+
 
 class MemoryLogger(Logger):
     """Keeps every logged metrics dict in memory, in order: `history` is [(step, metrics)]."""
@@ -216,8 +219,8 @@ def run_online(
     peak_rss_mb = _peak_rss_mb()
     _, T_world_cam = module.slam.odometry_trajectory()
     steps = np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:]
-    adapted = [m for _, m in logger.history if any(k.endswith("/loss") for k in m)]
-    loss_keys = sorted(k for k in adapted[0] if k.endswith("/loss")) if adapted else []
+    adapted = [m for _, m in logger.history if any(k.endswith(_LOSS_KEYS) for k in m)]
+    loss_keys = sorted(k for k in adapted[0] if k.endswith(_LOSS_KEYS)) if adapted else []
     return OnlineRun(
         seconds=timer.seconds,
         steps=steps[-len(timer.seconds) :] if timer.seconds else steps[:0],
@@ -282,10 +285,12 @@ class Timing:
 
 
 def differences(a: OnlineRun, b: OnlineRun) -> dict[str, float]:
-    """Largest absolute differences of the odometry steps and losses of two runs."""
+    """Largest absolute differences of the odometry steps and losses of two runs, and how many
+    loss values were compared (0 would make the loss difference vacuous)."""
     return {
         "max_abs_pose_diff": float(np.abs(a.steps - b.steps).max(initial=0.0)),
         "max_abs_loss_diff": float(np.abs(a.losses - b.losses).max(initial=0.0)),
+        "losses_compared": int(a.losses.size),
     }
 
 

@@ -285,6 +285,8 @@ def test_benchmark_report_compares_with_the_naive_path():
     assert 0 < report["min"] <= report["seconds_per_frame"] <= report["max"]
     assert report["peak_rss_mb"] > 0 and report["speedup_vs_naive"] > 0
     assert report["max_abs_pose_diff"] <= TOLERANCE and report["max_abs_loss_diff"] <= TOLERANCE
+    # (1 warm-up + 2 timed frames) x 2 learners x first / last cycle
+    assert report["losses_compared"] == 3 * 2 * 2
 
 
 def test_benchmark_reports_the_asynchronous_mode():
