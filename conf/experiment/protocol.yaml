@@ -8,11 +8,11 @@
 # replicates, AQ / RQ with 95 % intervals, dual minus each baseline paired per replicate),
 # figures/retention_{trajectory,error}.png (Fig. 5, 6, every replicate) and protocol.json
 # (every raw number, the git commit, the resolved config).
-# Size: 32x96, 100 frames (31-40 m per scene), so three replicates of the four strategies fit
-# about an hour on the project's 2-core CPU machine: 60-70 min, estimated, not measured
-# (pre-training ~5 min, 32 scene deployments ~17-19 min per replicate, Table 6 on replicate 0
-# only ~5 min; README "The evaluation protocol"). The earlier single run at 48x160 took 59 min:
-# experiment=protocol_48x160 keeps that size (same scenes and replicates, ~2.5 h for three).
+# Size: 32x96, 100 frames (31-40 m per scene). Measured on the project's 2-core CPU machine
+# (first run, mostly beside other jobs): pre-training 24 min, one replicate of the four
+# strategies roughly 25-35 min alone, so three replicates take 1.5-2 h (README "The evaluation
+# protocol"); Table 6 runs on replicate 0 only. experiment=protocol_48x160 keeps the size of
+# the earlier single run (59 min for one replicate then).
 # A stopped protocol resumes with hydra.run.dir=<its folder>: finished scenes are not run again.
 # Real data: experiment=protocol_real (KITTI 09, 10, RobotCar, Cityscapes; the devkit's lengths).
 pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
