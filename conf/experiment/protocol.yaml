@@ -10,8 +10,8 @@
 # (every raw number, the git commit, the resolved config).
 # Size: 32x96, 100 frames (31-40 m per scene). Measured on the project's 2-core CPU machine
 # (first run, mostly beside other jobs): pre-training 24 min, one replicate of the four
-# strategies roughly 25-35 min alone, so three replicates take 1.5-2 h (README "The evaluation
-# protocol"); Table 6 runs on replicate 0 only. experiment=protocol_48x160 keeps the size of
+# strategies roughly 25-35 min alone, so three replicates take 1.5-2 h (docs/protocol.md "Size and
+# time"); Table 6 runs on replicate 0 only. experiment=protocol_48x160 keeps the size of
 # the earlier single run (59 min for one replicate then).
 # A stopped protocol resumes with hydra.run.dir=<its folder>: finished scenes are not run again.
 # Real data: experiment=protocol_real (KITTI 09, 10, RobotCar, Cityscapes; the devkit's lengths).
