@@ -28,6 +28,7 @@ def test_a_timestamp_not_after_the_previous_skips_the_frame(timestamp_s):
     guard.admit(_frame(1, 0.1))
     assert guard.admit(_frame(2, timestamp_s)) is None
     assert guard.counts["frames_bad_timestamp"] == 1
+    assert guard.last_skip_reason == "bad_timestamp"
     assert guard.admit(_frame(3, 0.3)) is not None  # compared with the last accepted frame
 
 
@@ -39,6 +40,7 @@ def test_a_resolution_change_or_nan_image_skips_the_frame():
     broken.image[0, 0, 0] = float("nan")
     assert guard.admit(broken) is None
     assert guard.counts["frames_bad_image"] == 2
+    assert guard.last_skip_reason == "bad_image"
     assert guard.admit(_frame(3, 0.3)) is not None
 
 

@@ -36,6 +36,8 @@ class InputGuard:
         self.last_timestamp_s: float | None = None
         self.last_valid_speed_mps: float | None = None
         self.image_shape: tuple[int, ...] | None = None
+        # why the last frame admit() refused was skipped (its counter without "frames_")
+        self.last_skip_reason: str | None = None
         self.counts = {
             "frames_bad_timestamp": 0,
             "frames_bad_image": 0,
@@ -79,6 +81,7 @@ class InputGuard:
 
     def _skip(self, frame: Frame, counter: str, reason: str) -> None:
         self.counts[counter] += 1
+        self.last_skip_reason = counter.removeprefix("frames_")
         log.warning("skipping frame %d: %s", frame.index, reason)
         return None
 

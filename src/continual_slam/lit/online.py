@@ -248,10 +248,9 @@ class OnlineAdaptationModule(L.LightningModule):
             record.skip_reason = "unreadable"
             return None
         record.timestamp_s, record.speed_mps = float(frame.timestamp_s), float(frame.speed_mps)
-        counts = dict(self.input_guard.counts)
         frame = self.input_guard.admit(frame)
         if frame is None:
-            record.skip_reason = _guard_skip_reason(counts, self.input_guard.counts)
+            record.skip_reason = self.input_guard.last_skip_reason
             return None
         record.speed_mps = float(frame.speed_mps)
         if self.asynchronous is not None and self.asynchronous.realtime:
@@ -517,12 +516,6 @@ class OnlineAdaptationModule(L.LightningModule):
         step = self.stream_step_offset + self.frames_total
         for logger in self.loggers:
             logger.log_metrics(metrics, step=step)
-
-
-def _guard_skip_reason(counts_before: dict[str, int], counts_after: dict[str, int]) -> str:
-    """The skip reason (`bad_timestamp`, `bad_image`) of the InputGuard counter that rose."""
-    counter = next(k for k, n in counts_after.items() if n != counts_before[k])
-    return counter.removeprefix("frames_")
 
 
 def _camera_metrics(record: FrameRecord) -> dict[str, float]:
