@@ -45,10 +45,12 @@ adaptation:
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never
-  steps: 200                # optimiser steps (batches) of self-supervised pre-training
+  steps: 1000               # optimiser steps (batches) of self-supervised pre-training (the
+                            # protocol's too, so both share the cached weights; 200 were too few
+                            # for the metric scale: the first scene's path came out 0.23 long)
   batch_size: 4
   min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
-  automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights
+  automask_warmup_steps: 300  # the first steps train without the auto-mask: from random weights
                             # it hides almost every pixel (the identity beats any random warp)
                             # and the networks escape to infinite depth with a constant pose
                             # (measured at 48x160: 1000 steps with it throughout learnt a

@@ -6,12 +6,14 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
 from continual_slam.cli.adapt import build_adaptation_loss, run_adaptation
+from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 
 TWO_SCENES = [
@@ -38,9 +40,13 @@ def _config(overrides: list[str], scene_seeds=(0, 1)):
 
 def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
     cfg = _config(TWO_SCENES + ["strategy=dual"])
-    summary_path = run_adaptation(cfg, tmp_path)
-    summary = json.loads(summary_path.read_text())["scenes"]
+    summary_path = run_adaptation(cfg, tmp_path, command="python train.py (test)")
+    content = json.loads(summary_path.read_text())
+    summary = content["scenes"]
     assert [row["scene"] for row in summary] == ["00_env0_toy_00", "01_env1_toy_01"]
+    assert content["command"] == "python train.py (test)" and content["wall_seconds"] > 0
+    assert set(content["git"]) == {"commit", "dirty"}
+    assert (tmp_path / "summary.png").stat().st_size > 0
     for row in summary:
         folder = tmp_path / "scenes" / row["scene"]
         trajectory = (folder / "trajectory.txt").read_text().splitlines()
@@ -50,6 +56,10 @@ def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
         assert all(len(line.split()) == 12 for line in trajectory)
         assert metrics["t_err_percent"] is None  # a few metres: no 100 m segment
         assert metrics["ate_m"] >= 0 and metrics["frames_skipped"] == 0
+        assert metrics["path_length_ratio"] >= 0 and metrics["heading_change_deg"] >= 0
+        ground_truth = read_kitti_poses(folder / "ground_truth.txt")
+        assert len(ground_truth) == len(trajectory)
+        assert np.allclose(ground_truth[0], np.eye(4), atol=1e-9)  # where the estimate starts
         assert (folder / "trajectory.png").stat().st_size > 0
         frames = list(csv.DictReader((folder / "frames.csv").read_text().splitlines()))
         assert [int(r["frame_index"]) for r in frames] == [int(i) for i in indices]

@@ -1,7 +1,8 @@
-"""The protocol's scene instances: every replicate's scenes turn, sizes and replicates as the
-experiment files state. Poses only (no rendering)."""
+"""The protocol's and the main job's scene instances: every replicate's scenes turn, sizes and
+replicates as the experiment files state. Poses only (no rendering)."""
 
 import pytest
+from omegaconf import OmegaConf
 from tests.testing.configs import compose_config
 
 from continual_slam.evaluation.heading import heading_change_deg
@@ -59,3 +60,16 @@ def test_the_smoke_protocol_replicates_scenes_and_seeds(experiment, count, vary)
     assert len(reps) == count and varies(cfg.protocol) == vary
     assert [r.seed for r in reps] == [cfg.seed + r for r in range(count)]
     assert reps[0].scene_cfgs["k1"]["scene"] != reps[1].scene_cfgs["k1"]["scene"]
+
+
+def test_every_scene_of_the_main_job_drives_30_m_and_turns():
+    """The default stream (the main job): every deployment scene drives 30 m or more and turns
+    60 degrees or more."""
+    from continual_slam.evaluation.trajectory_metrics import path_length_m
+
+    cfg = compose_config("train", [])
+    assert len(cfg.stream.scenes) == 4
+    for scene_cfg in cfg.stream.scenes:
+        poses = _route_poses(OmegaConf.to_container(scene_cfg, resolve=True))
+        assert path_length_m(poses) >= 30.0, scene_cfg.environment.name
+        assert heading_change_deg(poses) >= MIN_TURN_DEG, scene_cfg.environment.name

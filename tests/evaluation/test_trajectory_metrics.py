@@ -115,5 +115,13 @@ def test_scene_metrics_are_unaligned_and_start_at_the_first_ground_truth_pose(cu
     assert metrics["t_err_percent"] == pytest.approx(0.0, abs=1e-9)
     assert metrics["kitti_segments"] > 0
     assert metrics["path_length_m"] == pytest.approx(399.0, rel=1e-3)
+    assert metrics["estimate_path_length_m"] == pytest.approx(399.0, rel=1e-3)
+    assert metrics["path_length_ratio"] == pytest.approx(1.0)
+    assert metrics["ate_percent_of_path"] == pytest.approx(100.0 * 0.5 / 399.0, rel=1e-3)
+    half_scale = curved_gt.copy()
+    half_scale[:, :3, 3] *= 0.5
+    assert scene_trajectory_metrics(gt, half_scale)["path_length_ratio"] == pytest.approx(0.5)
+    # The arc turns by 399 / 1500 rad, wherever the ground truth's world frame is.
+    assert metrics["heading_change_deg"] == pytest.approx(np.degrees(399 / 1500), rel=1e-6)
     single = scene_trajectory_metrics(gt[:1], pred[:1])
     assert np.isnan(single["rpe_trans_m"]) and single["t_err_percent"] is None

@@ -41,11 +41,13 @@ from continual_slam.evaluation.frame_diagnostics import (
     write_frames_csv,
 )
 from continual_slam.evaluation.plots import plot_trajectory_top_down
+from continual_slam.evaluation.run_summary import format_summary_table, plot_run_summary
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
 from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.provenance import git_revision
 from continual_slam.run_state import (
     SCENE_CHECKPOINT_FILE,
     SceneCheckpoint,
@@ -76,8 +78,13 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
     )
 
 
-def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
-    """Deploy over `cfg.stream.scenes`; returns the path of summary.json."""
+def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None) -> Path:
+    """Deploy over `cfg.stream.scenes`; returns the path of summary.json.
+
+    summary.json holds one row per scene (metrics.json's values) and where they came from: the
+    git revision, `command` (the command line that started the run) and the wall time of this
+    call, pre-training included (a resumed run counts only its last call)."""
+    call_started = time.perf_counter()
     validate_adaptation_config(cfg)
     configure_heap(cfg.adaptation)
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
@@ -190,9 +197,14 @@ def run_adaptation(cfg: DictConfig, output_dir: Path) -> Path:
         remove_scene_checkpoint(state_dir)
         if strategy.buffer is not None:
             strategy.buffer.purge()
-        _write_summary(output_dir, summary)
+        _write_summary(output_dir, summary, command, time.perf_counter() - call_started)
         if cfg.adaptation.get("release_heap_after_scene", True):
             release_free_heap()
+    if summary:
+        plot_run_summary(output_dir / "summary.png", output_dir / "scenes", summary)
+        for logger in loggers:
+            if isinstance(logger, WandbLogger):
+                logger.log_image(key="summary", images=[str(output_dir / "summary.png")])
     print(format_summary_table(summary))
     return output_dir / "summary.json"
 
@@ -313,6 +325,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
             "ate_m"
         ]
         gt = np.linalg.inv(gt[0]) @ gt
+        atomic_write_bytes(folder / "ground_truth.txt", format_kitti_poses(gt).encode())
     else:
         metrics.update(
             {
@@ -362,24 +375,14 @@ def _read_summary(output_dir: Path) -> list[dict]:
     return json.loads(path.read_text())["scenes"] if path.exists() else []
 
 
-def _write_summary(output_dir: Path, summary: list[dict]) -> None:
-    text = json.dumps({"scenes": summary}, indent=2) + "\n"
+def _write_summary(
+    output_dir: Path, summary: list[dict], command: str | None, wall_seconds: float
+) -> None:
+    content = {
+        "scenes": summary,
+        "git": git_revision(),
+        "command": command,
+        "wall_seconds": wall_seconds,
+    }
+    text = json.dumps(content, indent=2) + "\n"
     atomic_write_bytes(output_dir / "summary.json", text.encode())
-
-
-def format_summary_table(summary: list[dict]) -> str:
-    """A plain-text table: one row per scene with its errors and frame counts."""
-
-    def cell(value, fmt: str) -> str:
-        width = int(fmt.split(".")[0])
-        return f"{'-':>{width}}" if value is None else format(value, fmt)
-
-    header = f"{'scene':<36} {'t_err %':>8} {'r_err':>8} {'ATE m':>8} {'used':>6} {'s/frame':>8}"
-    rows = [header, "-" * len(header)]
-    for row in summary:
-        rows.append(
-            f"{row['scene']:<36} {cell(row.get('t_err_percent'), '8.2f')} "
-            f"{cell(row.get('r_err_deg_per_100m'), '8.2f')} {cell(row.get('ate_m'), '8.3f')} "
-            f"{row['frames_used']:>6d} {row['seconds_per_frame']:>8.3f}"
-        )
-    return "\n".join(rows)

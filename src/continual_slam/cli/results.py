@@ -1,5 +1,6 @@
-"""`cslam results render [--check] [--figures]`: the README's and docs' results tables (and
-figures) regenerated from the committed docs/results/<name>/protocol.json files."""
+"""`cslam results add RUN_DIR NAME` and `cslam results render [--check] [--figures]`: a run's
+result files committed under docs/results/NAME/, and the README's and docs' results tables (and
+figures) regenerated from them."""
 
 from __future__ import annotations
 
@@ -12,12 +13,25 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add the `results` subcommand to the `cslam` parser."""
     parser = subparsers.add_parser(
         "results",
-        help="results tables in the docs, generated from committed protocol.json files",
+        help="results tables in the docs, generated from committed result files",
         description="Markdown blocks between <!-- results:<name>:<table> begin --> and "
         "<!-- results:<name>:<table> end --> are made from <results-dir>/<name>/protocol.json "
-        "(tables: errors, aq, rq, differences, update_cycles).",
+        "(tables: errors, aq, rq, differences, update_cycles) or <results-dir>/<name>/"
+        "summary.json (table: scenes).",
     )
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    add = actions.add_parser(
+        "add",
+        help="copy a run's result files into <results-dir>/NAME/ and draw its figures",
+        description="From a protocol run folder: protocol.json. From a `python train.py` run "
+        "folder: summary.json and each scene's trajectory.txt and ground_truth.txt (what "
+        "summary.png is drawn from).",
+    )
+    add.add_argument("run_dir", type=Path, help="the run folder (Hydra's run dir)")
+    add.add_argument("name", help="the results' name: docs/results/NAME/, results:NAME:<table>")
+    add.add_argument("--root", type=Path, default=Path("."), help="repository root")
+    add.add_argument("--results-dir", type=Path, default=None, help="default: <root>/docs/results")
+    add.set_defaults(handler=_add)
     render = actions.add_parser("render", help="rewrite the generated blocks (or --check them)")
     render.add_argument(
         "files", nargs="*", type=Path, help="Markdown files (default: README.md and docs/*.md)"
@@ -42,11 +56,25 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
     render.set_defaults(handler=_render)
 
 
+def _add(args: argparse.Namespace) -> int:
+    from continual_slam.evaluation.protocol.render import add_result, draw_result_figures
+
+    results_dir = args.results_dir or args.root / "docs" / "results"
+    try:
+        copied = add_result(args.run_dir, results_dir / args.name)
+    except (FileNotFoundError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    print(f"copied {len(copied)} file(s) into {results_dir / args.name}")
+    for path in draw_result_figures(results_dir / args.name):
+        print(f"drew {path}")
+    return 0
+
+
 def _render(args: argparse.Namespace) -> int:
-    from continual_slam.evaluation.protocol.figures import draw_figures
     from continual_slam.evaluation.protocol.render import (
         default_markdown_files,
-        load_results,
+        draw_result_figures,
         render_files,
     )
 
@@ -59,8 +87,8 @@ def _render(args: argparse.Namespace) -> int:
     files = args.files or default_markdown_files(root)
     problems = render_files(files, results_dir, check=args.check, results_dir_label=label)
     if args.figures and not args.check:
-        for name, result in load_results(results_dir).items():
-            for path in draw_figures(result, results_dir / name / "figures"):
+        for folder in sorted(path for path in results_dir.iterdir() if path.is_dir()):
+            for path in draw_result_figures(folder):
                 print(f"drew {path}")
     for problem in problems:
         print(problem, file=sys.stderr)

@@ -25,5 +25,6 @@ def run(cfg: DictConfig) -> Path:
     if task == "adapt":
         from continual_slam.cli.adapt import run_adaptation
 
-        return run_adaptation(cfg, output_dir)
+        command = " ".join(["python train.py", *HydraConfig.get().overrides.task])
+        return run_adaptation(cfg, output_dir, command=command)
     raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")

@@ -11,6 +11,7 @@ from evo.core import filters, metrics
 from evo.core.trajectory import PosePath3D
 
 from continual_slam.evaluation.alignment import align_trajectory
+from continual_slam.evaluation.heading import heading_change_deg
 from continual_slam.evaluation.kitti_metric import kitti_errors
 
 STATISTICS = ("rmse", "mean", "median", "std", "min", "max")
@@ -109,23 +110,41 @@ def rpe_statistics(
     return _statistics(_rpe(gt_T_world_cam, pred_T_world_cam, delta, delta_unit, relation, align))
 
 
+def path_length_m(T_world_cam: np.ndarray) -> float:
+    """Summed length in metres of the steps between consecutive (N, 4, 4) poses."""
+    positions = np.asarray(T_world_cam, dtype=np.float64)[:, :3, 3]
+    return float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
+
+
 def scene_trajectory_metrics(
     gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, times_s: np.ndarray | None = None
 ) -> dict:
-    """t_err / r_err (None when the scene is shorter than 100 m), ATE and RPE of one scene.
+    """t_err / r_err (None when the scene is shorter than 100 m), ATE and RPE of one scene, the
+    path lengths and how much the ground truth turns.
 
     Both trajectories hold the used frames only; the ground truth is re-expressed in the frame of
     its first pose, as the prediction starts at the identity. ate_m is the unaligned APE RMSE,
-    rpe_trans_m the RMSE of the frame-to-frame RPE (NaN for a single frame).
+    ate_percent_of_path it as a percentage of the ground truth's path length, rpe_trans_m the
+    RMSE of the frame-to-frame RPE (NaN for a single frame), path_length_ratio the estimate's
+    path length over the ground truth's (1 for the right metric scale; None for a path of 0 m),
+    heading_change_deg the range of the ground truth's heading (evaluation.heading).
     """
     gt = np.linalg.inv(gt_T_world_cam[0]) @ gt_T_world_cam
     kitti = kitti_errors(gt, pred_T_world_cam, times_s)
     rpe = rpe_statistics(gt, pred_T_world_cam)["rmse"] if len(gt) > 1 else float("nan")
+    ate_m = ape_statistics(gt, pred_T_world_cam)["rmse"]
+    gt_length_m = path_length_m(gt)
+    estimate_length_m = path_length_m(pred_T_world_cam)
+    moved = gt_length_m > 0.0
     return {
         "t_err_percent": kitti.t_err_percent,
         "r_err_deg_per_100m": kitti.r_err_deg_per_100m,
         "kitti_segments": kitti.segments,
-        "ate_m": ape_statistics(gt, pred_T_world_cam)["rmse"],
+        "ate_m": ate_m,
+        "ate_percent_of_path": 100.0 * ate_m / gt_length_m if moved else None,
         "rpe_trans_m": rpe,
-        "path_length_m": float(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1).sum()),
+        "path_length_m": gt_length_m,
+        "estimate_path_length_m": estimate_length_m,
+        "path_length_ratio": estimate_length_m / gt_length_m if moved else None,
+        "heading_change_deg": heading_change_deg(gt),
     }

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import logging
-import subprocess
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -54,6 +53,7 @@ from continual_slam.evaluation.protocol.replicates import (
     varies,
 )
 from continual_slam.evaluation.statistics import paired_difference, summarize
+from continual_slam.provenance import git_revision
 
 log = logging.getLogger(__name__)
 
@@ -259,27 +259,6 @@ def _figure_numbers(
         "trajectory_xz": trajectories_xz,
         "relative_step_error_percent": step_errors,
     }
-
-
-def git_revision(folder: Path | None = None) -> dict:
-    """{"commit": HEAD's hash or "unknown", "dirty": uncommitted changes to tracked files (None
-    where unknown)} of the repository holding `folder` (this package's source by default)."""
-    folder = folder or Path(__file__).resolve().parent
-
-    def git(*args: str) -> str | None:
-        try:
-            done = subprocess.run(
-                ["git", "-C", str(folder), *args], capture_output=True, text=True, timeout=30
-            )
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return done.stdout if done.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    if commit is None:
-        return {"commit": "unknown", "dirty": None}
-    status = git("status", "--porcelain", "--untracked-files=no")
-    return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
 
 
 def _resolved(cfg: DictConfig) -> dict:

@@ -1,0 +1,138 @@
+"""The end of a deployment run for people: the per-scene table and summary.png.
+
+Both read what the run wrote: summary.json's rows (one per scene, metrics.json's values and the
+scene folder's name) and, for the picture, each scene folder's trajectory.txt and
+ground_truth.txt, so a resumed run summarises the scenes of its earlier processes too.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from continual_slam.evaluation.protocol.report import Table
+from continual_slam.evaluation.trajectory_io import read_kitti_poses
+
+TABLE_COLUMNS = (
+    # (header, metrics key, format)
+    ("path m", "path_length_m", "7.1f"),
+    ("turn deg", "heading_change_deg", "8.0f"),
+    ("length x", "path_length_ratio", "8.2f"),
+    ("ATE m", "ate_m", "7.2f"),
+    ("ATE %", "ate_percent_of_path", "6.1f"),
+    ("t_err %", "t_err_percent", "7.2f"),
+    ("r_err", "r_err_deg_per_100m", "6.2f"),
+    ("used", "frames_used", "5d"),
+    ("s/frame", "seconds_per_frame", "7.3f"),
+)
+
+
+def format_summary_table(scenes: list[dict]) -> str:
+    """A plain-text table, one row per scene: ground-truth path length and heading change, the
+    estimate's path length over the truth's, ATE (m and % of the path), KITTI t_err / r_err
+    ('-' where a scene is shorter than 100 m or has no ground truth), frames used, s/frame."""
+    width = max([len("scene"), *(len(str(row["scene"])) for row in scenes)])
+
+    def cell(value, fmt: str) -> str:
+        cell_width = int(fmt.rstrip("dfs").split(".")[0])
+        return f"{'-':>{cell_width}}" if value is None else format(value, fmt)
+
+    header = " ".join(
+        [f"{'scene':<{width}}"]
+        + [f"{h:>{int(f.rstrip('dfs').split('.')[0])}}" for h, _, f in TABLE_COLUMNS]
+    )
+    rows = [header, "-" * len(header)]
+    for row in scenes:
+        cells = [cell(row.get(key), fmt) for _, key, fmt in TABLE_COLUMNS]
+        rows.append(" ".join([f"{row['scene']:<{width}}", *cells]))
+    return "\n".join(rows)
+
+
+def run_summary_table(scenes: list[dict]) -> Table:
+    """summary.json's rows as a Markdown-ready table (one run: single values)."""
+    columns = [
+        "Scene",
+        "Path (m)",
+        "Turn (deg)",
+        "Length estimate / truth",
+        "ATE (m)",
+        "ATE (% of path)",
+        "t_err (%)",
+        "r_err (deg/100 m)",
+        "Frames used",
+        "s/frame",
+    ]
+    keys = [key for _, key, _ in TABLE_COLUMNS]
+    formats = {
+        1: ".1f",
+        2: ".0f",
+        3: ".2f",
+        4: ".2f",
+        5: ".1f",
+        6: ".2f",
+        7: ".2f",
+        8: "d",
+        9: ".3f",
+    }
+    rows = [[row["scene"], *(row.get(key) for key in keys)] for row in scenes]
+    return Table(
+        title="Per-scene errors",
+        columns=columns,
+        rows=rows,
+        formats=formats,
+        notes=[
+            "One run. t_err and r_err only where a scene drives 100 m or more (KITTI segments); "
+            "turn: the range of the ground truth's heading."
+        ],
+    )
+
+
+def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
+    """summary.png: every scene's top-down trajectory (estimate against ground truth, x right,
+    z forward) in one row of panels, and below them the ATE per scene as a percentage of its
+    path length beside the estimate's path length over the truth's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    count = max(len(scenes), 1)
+    figure = plt.figure(figsize=(3.2 * count, 6.4))
+    grid = figure.add_gridspec(2, count, height_ratios=[3, 2])
+    for column, row in enumerate(scenes):
+        axes = figure.add_subplot(grid[0, column])
+        folder = scenes_dir / row["scene"]
+        pred = read_kitti_poses(folder / "trajectory.txt")
+        gt_path = folder / "ground_truth.txt"
+        if gt_path.exists():
+            gt = read_kitti_poses(gt_path)
+            axes.plot(gt[:, 0, 3], gt[:, 2, 3], "k--", lw=1, label="ground truth")
+        axes.plot(pred[:, 0, 3], pred[:, 2, 3], "C0-", lw=1.5, label="estimate")
+        axes.plot(pred[:1, 0, 3], pred[:1, 2, 3], "go", ms=4)
+        axes.set_title(row["scene"], fontsize=8)
+        axes.set_xlabel("x [m]")
+        axes.axis("equal")
+        if column == 0:
+            axes.set_ylabel("z [m]")
+            axes.legend(loc="best", fontsize=7)
+    axes = figure.add_subplot(grid[1, :])
+    positions = np.arange(len(scenes))
+    ate = [_number(row.get("ate_percent_of_path")) for row in scenes]
+    ratio = [_number(row.get("path_length_ratio")) for row in scenes]
+    axes.bar(positions - 0.2, ate, width=0.4, color="C3", label="ATE [% of path]")
+    axes.set_ylabel("ATE [% of path]")
+    axes.set_xticks(positions, [row["scene"] for row in scenes], fontsize=8)
+    ratio_axes = axes.twinx()
+    ratio_axes.bar(positions + 0.2, ratio, width=0.4, color="C0", label="length ratio")
+    ratio_axes.axhline(1.0, color="C0", lw=0.8, ls=":")
+    ratio_axes.set_ylabel("estimate / ground-truth path length")
+    handles = [*axes.get_legend_handles_labels()[0], *ratio_axes.get_legend_handles_labels()[0]]
+    axes.legend(handles=handles, loc="upper left", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)

@@ -1,0 +1,95 @@
+"""A deployment run's summary: the printed table, summary.png, and its results in the docs
+(`cslam results add` then `cslam results render`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from continual_slam.cli.main import main
+from continual_slam.evaluation.run_summary import format_summary_table
+from continual_slam.evaluation.trajectory_io import format_kitti_poses
+from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
+
+
+def _straight_then_left(n: int = 20, step_m: float = 1.0) -> np.ndarray:
+    """(n, 4, 4) T_world_cam: n // 2 steps forward, then a 90 degree turn and on."""
+    poses, T = [], np.eye(4)
+    for i in range(n):
+        poses.append(T.copy())
+        step = np.eye(4)
+        step[2, 3] = step_m
+        if i == n // 2:
+            angle = -np.pi / 2  # about the camera's y (down) axis: a left turn
+            step[:3, :3] = [
+                [np.cos(angle), 0, np.sin(angle)],
+                [0, 1, 0],
+                [-np.sin(angle), 0, np.cos(angle)],
+            ]
+        T = T @ step
+    return np.stack(poses)
+
+
+def _run_folder(tmp_path: Path) -> Path:
+    """A run folder as run_adaptation leaves it: two scenes, one estimated at 80 % scale."""
+    run = tmp_path / "run"
+    gt = _straight_then_left()
+    rows = []
+    for name, scale in (("00_kitti_like_0", 1.0), ("01_robotcar_like_0", 0.8)):
+        pred = gt.copy()
+        pred[:, :3, 3] *= scale
+        folder = run / "scenes" / name
+        folder.mkdir(parents=True)
+        (folder / "trajectory.txt").write_text(format_kitti_poses(pred))
+        (folder / "ground_truth.txt").write_text(format_kitti_poses(gt))
+        metrics = scene_trajectory_metrics(gt, pred)
+        rows.append({"scene": name, **metrics, "frames_used": len(gt), "seconds_per_frame": 0.5})
+    summary = {
+        "scenes": rows,
+        "git": {"commit": "fedcba9876543210fedcba9876543210fedcba98", "dirty": False},
+        "command": "python train.py",
+        "wall_seconds": 600.0,
+    }
+    (run / "summary.json").write_text(json.dumps(summary))
+    return run
+
+
+def test_the_table_prints_path_turn_scale_and_ate_per_scene(tmp_path):
+    rows = json.loads((_run_folder(tmp_path) / "summary.json").read_text())["scenes"]
+    lines = format_summary_table(rows).splitlines()
+    assert lines[0].split()[:6] == ["scene", "path", "m", "turn", "deg", "length"]
+    scaled = lines[3].split()
+    assert scaled[0] == "01_robotcar_like_0"
+    assert scaled[1:4] == ["19.0", "90", "0.80"]  # 19 m driven, a right angle, 80 % of it
+    assert scaled[6:8] == ["-", "-"]  # shorter than 100 m: no KITTI t_err / r_err
+
+
+def test_add_copies_the_run_and_render_makes_the_table_and_summary_png(tmp_path, capsys):
+    run = _run_folder(tmp_path)
+    root = tmp_path / "repo"
+    root.mkdir()
+    (root / "README.md").write_text(
+        "<!-- results:main:scenes begin -->\n<!-- results:main:scenes end -->\n"
+    )
+    assert main(["results", "add", str(run), "main", "--root", str(root)]) == 0
+    results = root / "docs" / "results" / "main"
+    assert (results / "scenes" / "01_robotcar_like_0" / "ground_truth.txt").is_file()
+    assert (results / "summary.png").stat().st_size > 0
+    assert main(["results", "render", "--check", "--root", str(root)]) == 1
+    assert main(["results", "render", "--root", str(root), "--figures"]) == 0
+    text = (root / "README.md").read_text()
+    assert "| 01_robotcar_like_0 | 19.0 | 90 | 0.80 |" in text
+    assert "One run." in text
+    assert (
+        "from `docs/results/main/summary.json`; data produced by `python train.py` at commit "
+        "`fedcba987654` in 10.0 min._"
+    ) in text
+    assert main(["results", "render", "--check", "--root", str(root)]) == 0
+
+
+def test_add_refuses_a_folder_without_results(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert main(["results", "add", str(tmp_path / "empty"), "x", "--root", str(tmp_path)]) == 1
+    assert "neither protocol.json nor summary.json" in capsys.readouterr().err
