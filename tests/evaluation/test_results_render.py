@@ -133,7 +133,7 @@ def test_check_lists_every_block_that_differs_or_cannot_render(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "results:tiny:aq: differs from its protocol.json" in err
     assert "results:tiny:nope: no table 'nope'" in err
-    assert "results:gone:aq: no docs/results/gone/protocol.json or summary.json" in err
+    assert "results:gone:aq: no docs/results/gone/ with protocol.json or summary.json" in err
     assert "results:tiny:differences" not in err
     assert (root / "README.md").read_text() == edited  # check writes nothing
 

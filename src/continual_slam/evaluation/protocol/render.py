@@ -6,13 +6,14 @@ A Markdown file holds generated blocks between markers:
     ...
     <!-- results:<name>:<table> end -->
 
-<name> is a folder `<results_dir>/<name>/` (docs/results/ in the repository) with either a
+<name> is a folder `<results_dir>/<name>/` (docs/results/ in the repository) with a
 protocol.json (`python train.py experiment=protocol`; <table> one of report.build_tables' names:
-errors, aq, rq, differences, update_cycles) or a summary.json (any `python train.py` deployment;
-<table> `scenes`, evaluation.run_summary). Rendering replaces each block's content with the
-table made from that file and a line naming the command and the commit that produced the data;
-checking reports every block whose content differs (or whose result or table does not exist)
-without writing.
+errors, aq, rq, differences, update_cycles), a summary.json (any `python train.py` deployment;
+<table> `scenes`, evaluation.run_summary) or a table.json (one table an analysis script wrote:
+title, columns, rows, formats by column index, notes; <table> `table`). Rendering replaces each
+block's content with the table made from that file and a line naming the command and the commit
+that produced the data; checking reports every block whose content differs (or whose result or
+table does not exist) without writing.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from continual_slam.evaluation.protocol.report import Table, build_tables
 from continual_slam.evaluation.run_summary import plot_run_summary, run_summary_table
 
 COMMAND = "cslam results render"
-RESULT_FILES = ("protocol.json", "summary.json")
+RESULT_FILES = ("protocol.json", "summary.json", "table.json")
 DIFFERS = "differs from its "
 BLOCK = re.compile(
     r"(?P<begin><!-- results:(?P<name>[\w.-]+):(?P<table>[\w-]+) begin -->\n)"
@@ -62,12 +63,23 @@ class CommittedResult:
     def tables(self) -> dict[str, Table]:
         if self.file == "protocol.json":
             return build_tables(self.content)
-        return {"scenes": run_summary_table(self.content["scenes"])}
+        if self.file == "summary.json":
+            return {"scenes": run_summary_table(self.content["scenes"])}
+        content = self.content
+        return {
+            "table": Table(
+                title=str(content["title"]),
+                columns=list(content["columns"]),
+                rows=[list(row) for row in content["rows"]],
+                formats={int(k): str(v) for k, v in content.get("formats", {}).items()},
+                notes=list(content.get("notes", [])),
+            )
+        }
 
 
 def load_results(results_dir: Path) -> dict[str, CommittedResult]:
-    """{name: its result} of every results_dir/<name>/ holding protocol.json or summary.json
-    (protocol.json where both exist)."""
+    """{name: its result} of every results_dir/<name>/ holding one of RESULT_FILES (the first
+    of them where several exist)."""
     if not results_dir.is_dir():
         return {}
     results = {}
@@ -123,7 +135,7 @@ def render_text(
                     path,
                     name,
                     table,
-                    f"no {results_dir_label}/{name}/protocol.json or summary.json",
+                    f"no {results_dir_label}/{name}/ with {' or '.join(RESULT_FILES)}",
                 )
             )
             return match[0]
@@ -207,5 +219,7 @@ def draw_result_figures(folder: Path) -> list[Path]:
         return []
     if result.file == "protocol.json":
         return list(draw_figures(result.content, folder / "figures"))
+    if result.file == "table.json":
+        return []
     plot_run_summary(folder / "summary.png", folder / "scenes", list(result.content["scenes"]))
     return [folder / "summary.png"]
