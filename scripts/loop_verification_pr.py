@@ -1,8 +1,12 @@
 """Precision and recall of loop verification on synthetic revisits, where ground truth is known.
 
     python scripts/loop_verification_pr.py --weights RUN/pretrain/weights.pt --out pr.json
+    python scripts/loop_verification_pr.py --experiment loop --weights W.pt \
+        --override stream.height=32 stream.width=96 slam.verifier.threshold=relative \
+        --table docs/results/loop_verification
 
-Composes ``train.py experiment=<--experiment> slam=gtsam`` (default ``loop``) and takes its last
+Composes ``train.py experiment=<--experiment> slam=gtsam <--override ...>`` (default ``loop``;
+``--override`` takes Hydra overrides) and takes its last
 deployment scene (it must lap, as experiment=loop's and experiment=smoke's do) plus a scene of
 another city (``--other-scene``, 60 frames, same image size).
 Every second-lap frame j is paired with
@@ -17,13 +21,17 @@ loop transform, the running odometry-step reference at frame j with keyframes ev
 ``slam.dense_map.keyframe_every`` frames) and goes through the composed config's verifier and,
 for comparison, absolute thresholds (``--absolute``). The networks stay fixed (no online
 adaptation); the detector is left out (every labelled pair is verified). Prints a table and
-writes the pairs and the counts to ``--out``.
+writes the pairs and the counts to ``--out``; ``--table DIR`` also writes DIR/table.json (one
+row per rule, with the command and the git commit) for ``cslam results render``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +42,7 @@ from omegaconf import OmegaConf
 
 from continual_slam.cli.build import build_networks
 from continual_slam.networks.checkpoints import load_weights
+from continual_slam.provenance import git_revision
 from continual_slam.slam.gtsam_backend import loop_transform
 from continual_slam.slam.loop_verification import PhotometricVerifier, warp_error
 from continual_slam.slam.reference_error import OdometryErrorReference
@@ -41,9 +50,11 @@ from continual_slam.slam.reference_error import OdometryErrorReference
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
-def parse_args() -> argparse.Namespace:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--experiment", default="loop")
+    parser.add_argument("--override", nargs="*", default=[], help="Hydra overrides")
+    parser.add_argument("--table", type=Path, help="also write DIR/table.json for the docs")
     parser.add_argument("--weights", type=Path, help="native weights.pt; random init when left out")
     parser.add_argument("--other-scene", default="kitti_like:1", help="ENVIRONMENT:SCENE")
     parser.add_argument(
@@ -56,7 +67,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--absolute", type=float, nargs="*", default=[0.15, 0.35])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("loop_verification_pr.json"))
-    return parser.parse_args()
+    return parser.parse_args(argv)
 
 
 def distance_angle(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
@@ -126,11 +137,12 @@ def precision_recall(records: list[dict], rule: str) -> dict:
     }
 
 
-def main() -> None:
-    args = parse_args()
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    started = time.perf_counter()
     environment, scene_index = args.other_scene.split(":")
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("train", [f"experiment={args.experiment}", "slam=gtsam"])
+        cfg = compose("train", [f"experiment={args.experiment}", "slam=gtsam", *args.override])
     torch.manual_seed(args.seed)
     depth_net, pose_net = build_networks(cfg.model)
     if args.weights is not None:
@@ -217,6 +229,61 @@ def main() -> None:
         + "\n"
     )
     print(f"wrote {args.out}")
+    if args.table is not None:
+        argv_text = shlex.join(argv if argv is not None else sys.argv[1:])
+        write_table(args.table, results, cfg, scene, first_revisit, argv_text, started)
+
+
+RULE_NAMES = {"default": "the composed verifier"}
+
+
+def write_table(folder: Path, results: dict, cfg, scene, first_revisit, argv_text, started):
+    """folder/table.json: precision and recall per rule, for `cslam results render`."""
+    verifier = OmegaConf.to_container(cfg.slam.verifier, resolve=True)
+    composed = (
+        f"relative, ratio {verifier['max_error_ratio']:g}"
+        if verifier["threshold"] == "relative"
+        else f"absolute {verifier['max_photometric_error']:g}"
+    )
+    rows = []
+    for rule, result in results.items():
+        name = f"{composed} (composed)" if rule == "default" else rule.replace("_", " ")
+        rows.append(
+            [
+                name,
+                result["precision"],
+                result["recall"],
+                result["accepted_true"],
+                result["accepted_false"],
+                result["true_candidates"],
+                result["false_candidates"],
+            ]
+        )
+    table = {
+        "title": "Loop verification: precision and recall",
+        "columns": [
+            "Rule",
+            "Precision",
+            "Recall",
+            "Accepted true",
+            "Accepted false",
+            "True pairs",
+            "False pairs",
+        ],
+        "rows": rows,
+        "formats": {"1": ".2f", "2": ".2f", "3": "d", "4": "d", "5": "d", "6": "d"},
+        "notes": [
+            f"One run, networks fixed (no online adaptation), every labelled pair verified. "
+            f"Scene {getattr(scene, 'scene_name', '?')} ({cfg.stream.height}x{cfg.stream.width}), "
+            f"first revisit at frame {first_revisit}."
+        ],
+        "git": git_revision(),
+        "command": f"python scripts/loop_verification_pr.py {argv_text}",
+        "wall_seconds": time.perf_counter() - started,
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "table.json").write_text(json.dumps(table, indent=2) + "\n")
+    print(f"wrote {folder / 'table.json'}")
 
 
 if __name__ == "__main__":
