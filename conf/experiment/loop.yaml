@@ -42,4 +42,8 @@ slam:
     threshold: absolute       # 0.95 were true revisits (0.3-1.2 m apart), with photometric
     max_photometric_error: 0.35  # errors 0.22-0.30 under the PoseNet's wide-baseline loop
                               # transform; 0.15 rejected all of them. The relative default
-                              # (conf/slam/gtsam.yaml) is not yet measured on this scene.
+                              # (conf/slam/gtsam.yaml) is measured on this scene with fixed
+                              # pre-trained networks at 32x96 (README "Loop closure": it rejects
+                              # the false pairs that 0.35 accepts), not yet in this experiment's
+                              # online run at 48x160, so the run keeps the setting it was
+                              # measured with.
