@@ -1,9 +1,9 @@
 # @package _global_
 # Loop closure on the synthetic world: python train.py experiment=loop
-# Pre-training as in experiment=protocol (c = cityscapes_like, cached and shared with it), then
-# one KITTI-like scene that laps a 30 m block at 4 Hz and revisits its start from frame 154,
-# through the pose-graph backend. metrics.json compares ate_m (optimised) with ate_m_odometry:
-# measured 24.3 m against 68.3 m (3 loops accepted; t_err 27 % against 52 %), 4 min on 2 CPU cores.
+# Pre-training as in the main job and experiment=protocol (c = cityscapes_like at 32x96, cached
+# and shared with them), then one KITTI-like scene that laps a 30 m block at 4 Hz and revisits
+# its start from frame 150, through the pose-graph backend. metrics.json compares ate_m
+# (optimised) with ate_m_odometry; README "Loop closure" has the committed result.
 # The detector settings are sized for this scene (one lap = 154 frames) and for LoopNet's
 # fallback descriptor (the depth encoder's features; no ImageNet MobileNet weights are bundled).
 defaults:
@@ -13,8 +13,8 @@ pretraining:
   automask_warmup_steps: 300
 stream:
   num_frames: 100
-  height: 48
-  width: 160
+  height: 32
+  width: 96
   scenes:
     - _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
       environment:
@@ -38,12 +38,6 @@ slam:
     search_every: 1
     cooldown: 10
     similarity_threshold: 0.95
-  verifier:                   # measured with the absolute threshold: all 14 candidates above
-    threshold: absolute       # 0.95 were true revisits (0.3-1.2 m apart), with photometric
-    max_photometric_error: 0.35  # errors 0.22-0.30 under the PoseNet's wide-baseline loop
-                              # transform; 0.15 rejected all of them. The relative default
-                              # (conf/slam/gtsam.yaml) is measured on this scene with fixed
-                              # pre-trained networks at 32x96 (README "Loop closure": it rejects
-                              # the false pairs that 0.35 accepts), not yet in this experiment's
-                              # online run at 48x160, so the run keeps the setting it was
-                              # measured with.
+  # verifier: the relative default (conf/slam/gtsam.yaml). On this scene with fixed pre-trained
+  # networks it accepts no false pair where an absolute 0.35 accepts most (README "Loop
+  # closure"); at 48x160 the absolute 0.35 was this experiment's setting before.
