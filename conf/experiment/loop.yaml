@@ -37,7 +37,10 @@ slam:
     exclude_recent: 60        # about 40 % of a lap
     search_every: 1
     cooldown: 10
-    similarity_threshold: 0.95
+    similarity_threshold: 0.90  # at 32x96 with the pre-trained depth encoder's features the
+                              # true revisits' cosine similarity is 0.83-0.95 (median 0.88) and no
+                              # place 15 m or more away reaches 0.89 (every second-lap frame's
+                              # descriptor against the first lap's, measured once)
   # verifier: the relative default (conf/slam/gtsam.yaml). On this scene with fixed pre-trained
   # networks it accepts no false pair where an absolute 0.35 accepts most (README "Loop
   # closure"); at 48x160 the absolute 0.35 was this experiment's setting before.
