@@ -93,3 +93,14 @@ def test_add_refuses_a_folder_without_results(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["results", "add", str(tmp_path / "empty"), "x", "--root", str(tmp_path)]) == 1
     assert "neither protocol.json nor summary.json" in capsys.readouterr().err
+
+
+def test_a_slam_run_adds_the_odometry_ate_and_the_loop_counts():
+    from continual_slam.evaluation.run_summary import run_summary_table
+
+    row = {"scene": "00_loop", "ate_m": 2.0, "ate_m_odometry": 5.0, "loops_accepted": 3}
+    row["loops_rejected"] = 1
+    table = run_summary_table([row])
+    assert table.columns[-3:] == ["ATE odometry only (m)", "Loops accepted", "Loops rejected"]
+    assert "| 5.00 | 3 | 1 |" in table.to_markdown()
+    assert "Loops accepted" not in run_summary_table([{"scene": "x", "ate_m": 1.0}]).columns

@@ -76,6 +76,15 @@ def run_summary_table(scenes: list[dict]) -> Table:
         9: ".3f",
     }
     rows = [[row["scene"], *(row.get(key) for key in keys)] for row in scenes]
+    if any("loops_accepted" in row for row in scenes):  # slam=gtsam: before and after the loops
+        columns += ["ATE odometry only (m)", "Loops accepted", "Loops rejected"]
+        formats.update({10: ".2f", 11: "d", 12: "d"})
+        for cells, row in zip(rows, scenes, strict=True):
+            cells += [
+                row.get("ate_m_odometry"),
+                row.get("loops_accepted"),
+                row.get("loops_rejected"),
+            ]
     return Table(
         title="Per-scene errors",
         columns=columns,
