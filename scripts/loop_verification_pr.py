@@ -40,7 +40,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from continual_slam.cli.build import build_networks
+from continual_slam.deploy.build import build_networks
 from continual_slam.networks.checkpoints import load_weights
 from continual_slam.provenance import git_revision
 from continual_slam.slam.gtsam_backend import loop_transform

@@ -4,7 +4,7 @@
 
 Deploys `--scenes` toy scenes of `--frames` frames each (different environments, so the replay
 buffer keeps growing until its capacity) with `python train.py`'s code path
-(`continual_slam.cli.adapt.run_adaptation`), samples the process's resident set size every
+(`continual_slam.deploy.adapt.run_adaptation`), samples the process's resident set size every
 `--interval` seconds from a background thread, and prints the timeline with the RSS at each
 scene end. Once the buffer is full and every environment has had a scene (from then on the
 generalizer's replay batch keeps its size) the RSS must stay flat: `growth_after_steady_mb` is the
@@ -27,7 +27,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
-from continual_slam.cli.adapt import run_adaptation
+from continual_slam.deploy.adapt import run_adaptation
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 PAGE_BYTES = os.sysconf("SC_PAGE_SIZE")

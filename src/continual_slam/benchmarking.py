@@ -1,7 +1,7 @@
 """Timing the real online step (the path `python train.py` runs) on synthetic frames.
 
 The strategy, loss, SLAM backend and trainer are built from the composed `conf/train.yaml` as
-`continual_slam.cli.adapt` builds them; one toy scene (`continual_slam.data.toy.ToyScene`)
+`continual_slam.deploy.adapt` builds them; one toy scene (`continual_slam.data.toy.ToyScene`)
 is deployed under a Lightning Trainer, with `replay` other environments already in the buffer.
 A callback times every adapted frame (the frame's `training_step`: replay mixing, the update
 cycles, the odometry step). `scripts/benchmark.py` is the command line.
@@ -27,10 +27,10 @@ from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, open_dict
 from torch.utils.data import DataLoader
 
-from continual_slam.cli.adapt import build_adaptation_loss, build_strategy, configure_heap
-from continual_slam.cli.build import build_trainer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.deploy.adapt import build_adaptation_loss, build_strategy, configure_heap
+from continual_slam.deploy.build import build_trainer
 from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames

@@ -12,7 +12,7 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
-from continual_slam.cli.adapt import build_adaptation_loss, run_adaptation
+from continual_slam.deploy.adapt import build_adaptation_loss, run_adaptation
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 

@@ -13,7 +13,7 @@ from tests.testing.configs import compose_config
 from tests.testing.folder_scene import HEIGHT, WIDTH, write_folder
 from tests.testing.robotcar import TRAVERSAL, write_traversal
 
-from continual_slam.cli.adapt import run_adaptation
+from continual_slam.deploy.adapt import run_adaptation
 
 FRAMES = 7
 COMMON = [

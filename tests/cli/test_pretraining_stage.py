@@ -13,9 +13,9 @@ from omegaconf import open_dict
 from tests.testing.cityscapes import FIRST_NS, write_snippet
 from tests.testing.configs import compose_config
 
-from continual_slam.cli import adapt
-from continual_slam.cli.adapt import run_adaptation
-from continual_slam.cli.pretraining_stage import build_pretraining_triplets
+from continual_slam.deploy import adapt
+from continual_slam.deploy.adapt import run_adaptation
+from continual_slam.deploy.pretraining import build_pretraining_triplets
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.run_state import load_run_state
@@ -68,7 +68,7 @@ def test_a_run_without_weights_pretrains_and_seeds_the_buffer(tmp_path: Path):
 
 def test_the_cache_gives_the_same_weights_without_training_again(tmp_path: Path, caplog):
     run_adaptation(_config(tmp_path, ["strategy=fixed"]), tmp_path / "first")
-    with caplog.at_level(logging.INFO, logger="continual_slam.cli.pretraining_stage"):
+    with caplog.at_level(logging.INFO, logger="continual_slam.deploy.pretraining"):
         run_adaptation(_config(tmp_path, ["strategy=expert"]), tmp_path / "second")
     assert "from the cache" in caplog.text
     first = torch.load(tmp_path / "first/pretrain/weights.pt", weights_only=True)

@@ -10,7 +10,7 @@ import pytest
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
-from continual_slam.cli.adapt import run_adaptation
+from continual_slam.deploy.adapt import run_adaptation
 
 FIRST_FRAME, LAST_FRAME, STRIDE = 10, 20, 2  # frames 10, 12, ..., 20 of the snippet
 

@@ -11,7 +11,7 @@ import sys
 import pytest
 from tests.testing.configs import compose_config
 
-from continual_slam.cli.validation import validate_adaptation_config
+from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.slam.dense_map import read_ply
 
 LOOP_SCENE = "02_smoke_loop_smoke_loop_00"

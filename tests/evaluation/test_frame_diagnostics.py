@@ -16,12 +16,12 @@ from lightning.pytorch.loggers import CSVLogger, WandbLogger
 from PIL import Image
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 
-from continual_slam.cli.adapt import (
+from continual_slam.data.files import CorruptImageError
+from continual_slam.deploy.adapt import (
     log_frame_diagnostics,
     write_frame_diagnostics,
     write_scene_outputs,
 )
-from continual_slam.data.files import CorruptImageError
 from continual_slam.evaluation.frame_diagnostics import (
     CycleLosses,
     FrameRecord,

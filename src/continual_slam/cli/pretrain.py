@@ -12,9 +12,9 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader, random_split
 
-from continual_slam.cli.build import build_loggers, build_networks, build_scenes, build_trainer
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
+from continual_slam.deploy.build import build_loggers, build_networks, build_scenes, build_trainer
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import save_weights
 

@@ -23,7 +23,7 @@ def run(cfg: DictConfig) -> Path:
 
         return run_protocol_job(cfg, output_dir)
     if task == "adapt":
-        from continual_slam.cli.adapt import run_adaptation
+        from continual_slam.deploy.adapt import run_adaptation
 
         command = " ".join(["python train.py", *HydraConfig.get().overrides.task])
         return run_adaptation(cfg, output_dir, command=command)

@@ -24,9 +24,9 @@ from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from continual_slam.atomic_io import atomic_write_bytes
-from continual_slam.cli.adapt import run_adaptation
-from continual_slam.cli.build import build_loggers
-from continual_slam.cli.pretraining_stage import (
+from continual_slam.deploy.adapt import run_adaptation
+from continual_slam.deploy.build import build_loggers
+from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     pretrain_weights,
     wants_pretraining,

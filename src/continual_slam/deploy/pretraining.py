@@ -23,9 +23,9 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader
 
-from continual_slam.cli.build import build_networks, build_trainer
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
+from continual_slam.deploy.build import build_networks, build_trainer
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import load_weights, save_weights
 

@@ -25,15 +25,15 @@ from torch.utils.data import DataLoader
 
 from continual_slam.allocator import fix_mmap_threshold, release_free_heap
 from continual_slam.atomic_io import atomic_write_bytes
-from continual_slam.cli.build import build_loggers, build_networks, build_trainer
-from continual_slam.cli.pretraining_stage import (
+from continual_slam.deploy.build import build_loggers, build_networks, build_trainer
+from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     evenly_spaced,
     pretrain_weights,
     pretraining_scene_configs,
     wants_pretraining,
 )
-from continual_slam.cli.validation import validate_adaptation_config
+from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.evaluation.frame_diagnostics import (
     frames_table,
     plot_frame_diagnostics,

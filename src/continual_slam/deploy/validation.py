@@ -85,7 +85,7 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         raise ValueError(
             f"trainer {distributed}: the deployment job adapts one stream in one process; "
             "distributed training is for pre-training (--config-name pretrain), and sweeps run "
-            "in parallel through a Hydra launcher (README, 'Scaling out')"
+            "in parallel through a Hydra launcher (docs/scaling.md)"
         )
     scales = adaptation.get("loss_scales")
     if scales is not None:
