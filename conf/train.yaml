@@ -22,7 +22,7 @@ adaptation:
   freeze_encoders: true
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
   loss_scales: null         # approximation, e.g. [0]: the online loss on these scales only (null:
-                            # all loss.num_scales, as the paper); README "Performance" measures it
+                            # all loss.num_scales, as the paper); docs/performance.md measures it
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
   checkpoint_every_frames: 0  # in-scene checkpoint after every N incoming frames (0: only after
                             # each scene); a killed run resumes there, ending bit-identical on CPU

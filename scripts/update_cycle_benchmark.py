@@ -3,8 +3,8 @@
     python scripts/update_cycle_benchmark.py --height 192 --width 640 --batch 2 --repeats 9 \
         [--device cuda] [--json]
 
-The part of the online step that the fast path cannot share between cycles (README
-"Performance"): randomly initialised DepthNet and PoseNet with frozen encoders whose features are
+The part of the online step that the fast path cannot share between cycles (docs/performance.md):
+randomly initialised DepthNet and PoseNet with frozen encoders whose features are
 computed once, random images, and per cycle `forward_triplet` with those features (the loss at
 every scale, identity errors reused) and its backward. A batch of 2 is the generalizer's online
 plus replay sample, 1 the expert's. The decoders' own forward and backward (a plain sum of their

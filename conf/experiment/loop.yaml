@@ -3,7 +3,7 @@
 # Pre-training as in the main job and experiment=protocol (c = cityscapes_like at 32x96, cached
 # and shared with them), then one KITTI-like scene that laps a 30 m block at 4 Hz and revisits
 # its start from frame 150, through the pose-graph backend. metrics.json compares ate_m
-# (optimised) with ate_m_odometry; README "Loop closure" has the committed result.
+# (optimised) with ate_m_odometry; docs/loop_closure.md has the committed result.
 # The detector settings are sized for this scene (one lap = 154 frames) and for LoopNet's
 # fallback descriptor (the depth encoder's features; no ImageNet MobileNet weights are bundled).
 defaults:
