@@ -65,11 +65,11 @@ def test_the_smoke_protocol_replicates_scenes_and_seeds(experiment, count, vary)
 def test_every_scene_of_the_main_job_drives_30_m_and_turns():
     """The default stream (the main job): every deployment scene drives 30 m or more and turns
     60 degrees or more."""
-    from continual_slam.evaluation.trajectory_metrics import path_length_m
+    from continual_slam.evaluation.kitti_metric import path_distances_m
 
     cfg = compose_config("train", [])
     assert len(cfg.stream.scenes) == 4
     for scene_cfg in cfg.stream.scenes:
         poses = _route_poses(OmegaConf.to_container(scene_cfg, resolve=True))
-        assert path_length_m(poses) >= 30.0, scene_cfg.environment.name
+        assert path_distances_m(poses)[-1] >= 30.0, scene_cfg.environment.name
         assert heading_change_deg(poses) >= MIN_TURN_DEG, scene_cfg.environment.name

@@ -35,13 +35,9 @@ def format_summary_table(scenes: list[dict]) -> str:
     width = max([len("scene"), *(len(str(row["scene"])) for row in scenes)])
 
     def cell(value, fmt: str) -> str:
-        cell_width = int(fmt.rstrip("dfs").split(".")[0])
-        return f"{'-':>{cell_width}}" if value is None else format(value, fmt)
+        return f"{'-':>{_width(fmt)}}" if value is None else format(value, fmt)
 
-    header = " ".join(
-        [f"{'scene':<{width}}"]
-        + [f"{h:>{int(f.rstrip('dfs').split('.')[0])}}" for h, _, f in TABLE_COLUMNS]
-    )
+    header = " ".join([f"{'scene':<{width}}"] + [f"{h:>{_width(f)}}" for h, _, f in TABLE_COLUMNS])
     rows = [header, "-" * len(header)]
     for row in scenes:
         cells = [cell(row.get(key), fmt) for _, key, fmt in TABLE_COLUMNS]
@@ -141,6 +137,11 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
     figure.tight_layout()
     figure.savefig(path, dpi=100)
     plt.close(figure)
+
+
+def _width(fmt: str) -> int:
+    """The field width of a format spec such as "7.2f" or "5d"."""
+    return int(fmt.rstrip("dfs").split(".")[0])
 
 
 def _number(value) -> float:

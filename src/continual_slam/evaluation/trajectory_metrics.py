@@ -12,7 +12,7 @@ from evo.core.trajectory import PosePath3D
 
 from continual_slam.evaluation.alignment import align_trajectory
 from continual_slam.evaluation.heading import heading_change_deg
-from continual_slam.evaluation.kitti_metric import kitti_errors
+from continual_slam.evaluation.kitti_metric import kitti_errors, path_distances_m
 
 STATISTICS = ("rmse", "mean", "median", "std", "min", "max")
 DELTA_UNITS = ("frames", "meters")
@@ -110,12 +110,6 @@ def rpe_statistics(
     return _statistics(_rpe(gt_T_world_cam, pred_T_world_cam, delta, delta_unit, relation, align))
 
 
-def path_length_m(T_world_cam: np.ndarray) -> float:
-    """Summed length in metres of the steps between consecutive (N, 4, 4) poses."""
-    positions = np.asarray(T_world_cam, dtype=np.float64)[:, :3, 3]
-    return float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
-
-
 def scene_trajectory_metrics(
     gt_T_world_cam: np.ndarray, pred_T_world_cam: np.ndarray, times_s: np.ndarray | None = None
 ) -> dict:
@@ -133,8 +127,8 @@ def scene_trajectory_metrics(
     kitti = kitti_errors(gt, pred_T_world_cam, times_s)
     rpe = rpe_statistics(gt, pred_T_world_cam)["rmse"] if len(gt) > 1 else float("nan")
     ate_m = ape_statistics(gt, pred_T_world_cam)["rmse"]
-    gt_length_m = path_length_m(gt)
-    estimate_length_m = path_length_m(pred_T_world_cam)
+    gt_length_m = float(path_distances_m(gt)[-1])
+    estimate_length_m = float(path_distances_m(np.asarray(pred_T_world_cam))[-1])
     moved = gt_length_m > 0.0
     return {
         "t_err_percent": kitti.t_err_percent,

@@ -77,19 +77,21 @@ class CommittedResult:
         }
 
 
+def load_result(folder: Path) -> CommittedResult | None:
+    """The result of one results folder: its first file of RESULT_FILES, or None."""
+    for file in RESULT_FILES:
+        if (folder / file).is_file():
+            return CommittedResult(file, json.loads((folder / file).read_text()))
+    return None
+
+
 def load_results(results_dir: Path) -> dict[str, CommittedResult]:
-    """{name: its result} of every results_dir/<name>/ holding one of RESULT_FILES (the first
-    of them where several exist)."""
+    """{name: its result} of every results_dir/<name>/ holding one of RESULT_FILES."""
     if not results_dir.is_dir():
         return {}
-    results = {}
-    for folder in sorted(path for path in results_dir.iterdir() if path.is_dir()):
-        for file in RESULT_FILES:
-            if (folder / file).is_file():
-                content = json.loads((folder / file).read_text())
-                results[folder.name] = CommittedResult(file, content)
-                break
-    return results
+    folders = sorted(path for path in results_dir.iterdir() if path.is_dir())
+    loaded = {folder.name: load_result(folder) for folder in folders}
+    return {name: result for name, result in loaded.items() if result is not None}
 
 
 def provenance_line(name: str, result: CommittedResult, results_dir_label: str) -> str:
@@ -214,7 +216,7 @@ def add_result(run_dir: Path, target: Path) -> list[Path]:
 def draw_result_figures(folder: Path) -> list[Path]:
     """Re-draw a results folder's figures from its committed files: figures/*.png from a
     protocol.json, summary.png from a summary.json and its scenes' trajectories."""
-    result = load_results(folder.parent).get(folder.name)
+    result = load_result(folder)
     if result is None:
         return []
     if result.file == "protocol.json":
