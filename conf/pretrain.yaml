@@ -31,6 +31,15 @@ lr_scheduler:               # 1e-4 -> 1e-5 after 15 epochs
   step_size: 15
   gamma: 0.1
 
+augmentation:               # the authors' (Monodepth2's); null: none (see train.yaml)
+  _target_: continual_slam.data.augmentation.TripletAugmentation
+  flip_probability: 0.5
+  colour_jitter_probability: 0.5
+  brightness: 0.2
+  contrast: 0.2
+  saturation: 0.2
+  hue: 0.1
+
 log_images_every_n_steps: 100
 automask_warmup_steps: 300  # the first steps without the auto-mask (from random weights it can
                             # hide almost every pixel; see pretraining.* in train.yaml)

@@ -56,6 +56,14 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
                             # (measured at 48x160: 1000 steps with it throughout learnt a
                             # backward pose, cos -0.78 to the truth; with 300 steps of warm-up
                             # cos 0.9996, median depth 17 m)
+  augmentation:             # the authors' (Monodepth2's), per sample; null: none
+    _target_: continual_slam.data.augmentation.TripletAugmentation
+    flip_probability: 0.5   # mirror the whole triplet
+    colour_jitter_probability: 0.5  # jitter what the networks see (the loss: the originals)
+    brightness: 0.2
+    contrast: 0.2
+    saturation: 0.2
+    hue: 0.1
   log_images_every_n_steps: 100
   optimizer:                # the paper's rate. (At 1e-3 the PoseNet learns the metric scale
     _target_: torch.optim.Adam  # in ~50 steps but settled on sideways motion, which online

@@ -56,6 +56,10 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         lr_scheduler=instantiate(cfg.lr_scheduler) if cfg.get("lr_scheduler") else None,
         log_images_every_n_steps=cfg.log_images_every_n_steps,
         automask_warmup_steps=int(cfg.get("automask_warmup_steps") or 0),
+        augmentation=instantiate(augmentation)
+        if (augmentation := cfg.get("augmentation"))
+        else None,
+        augmentation_seed=int(cfg.seed),
     )
     loggers = build_loggers(cfg.get("logger"))
     checkpoint = ModelCheckpoint(dirpath=output_dir / "checkpoints", save_last=True)

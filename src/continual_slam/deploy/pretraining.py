@@ -32,7 +32,7 @@ from continual_slam.networks.checkpoints import load_weights, save_weights
 log = logging.getLogger(__name__)
 
 #: bump when the pre-training procedure changes what it produces for the same config
-PRETRAINING_VERSION = 2
+PRETRAINING_VERSION = 3
 
 
 def default_cache_dir() -> Path:
@@ -102,6 +102,7 @@ def pretraining_digest(cfg: DictConfig) -> str:
                 "optimizer",
                 "lr_scheduler",
                 "automask_warmup_steps",
+                "augmentation",
             )
         },
     }
@@ -147,6 +148,10 @@ def pretrain_weights(
         lr_scheduler_interval="step",
         log_images_every_n_steps=int(cfg.pretraining.log_images_every_n_steps),
         automask_warmup_steps=int(cfg.pretraining.get("automask_warmup_steps") or 0),
+        augmentation=instantiate(augmentation)
+        if (augmentation := cfg.pretraining.get("augmentation"))
+        else None,
+        augmentation_seed=int(cfg.seed),
     )
     loader = DataLoader(
         triplets,

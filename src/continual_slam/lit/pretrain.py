@@ -9,6 +9,7 @@ import lightning as L
 import torch
 from torch import nn
 
+from continual_slam.data.augmentation import TripletAugmentation
 from continual_slam.data.types import Triplet
 from continual_slam.lit.image_logging import log_image_pairs
 from continual_slam.lit.triplet_forward import forward_triplet
@@ -30,6 +31,10 @@ class PretrainModule(L.LightningModule):
     auto-mask can hide almost every pixel (the identity beats any random warp), and the networks
     then escape to infinite depth with an arbitrary pose; measured on the synthetic world (see
     conf/train.yaml, pretraining.automask_warmup_steps).
+
+    augmentation: the training batches' flip and colour jitter (the authors pre-train with
+    Monodepth2's; None trains on the triplets as they are), drawn from a generator seeded with
+    `augmentation_seed`; validation never augments.
     """
 
     def __init__(
@@ -43,6 +48,8 @@ class PretrainModule(L.LightningModule):
         num_logged_images: int = 2,
         lr_scheduler_interval: str = "epoch",
         automask_warmup_steps: int = 0,
+        augmentation: TripletAugmentation | None = None,
+        augmentation_seed: int = 0,
     ) -> None:
         super().__init__()
         if automask_warmup_steps < 0:
@@ -51,6 +58,8 @@ class PretrainModule(L.LightningModule):
         self.pose_net = pose_net
         self.loss = loss
         self.automask_warmup_steps = automask_warmup_steps
+        self.augmentation = augmentation
+        self.augmentation_generator = torch.Generator().manual_seed(augmentation_seed)
         self.warmup_loss = copy.copy(loss)
         self.warmup_loss.automask = False
         self.optimizer_factory = optimizer
@@ -66,7 +75,13 @@ class PretrainModule(L.LightningModule):
     def _shared_step(self, batch: Triplet, stage: str) -> torch.Tensor:
         warming_up = stage == "pretrain" and self.global_step < self.automask_warmup_steps
         loss = self.warmup_loss if warming_up else self.loss
-        prediction = forward_triplet(self.depth_net, self.pose_net, loss, batch)
+        network_input = None
+        if stage == "pretrain" and self.augmentation is not None:
+            augmented = self.augmentation(batch, self.augmentation_generator)
+            batch, network_input = augmented.loss_input, augmented.network_input
+        prediction = forward_triplet(
+            self.depth_net, self.pose_net, loss, batch, network_input=network_input
+        )
         terms = prediction.terms
         on_step = stage == "pretrain"
         metrics = {

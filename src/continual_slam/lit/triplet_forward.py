@@ -56,27 +56,31 @@ def forward_triplet(
     triplet: Triplet,
     generator: torch.Generator | None = None,
     features: TripletFeatures | None = None,
+    network_input: Triplet | None = None,
 ) -> TripletPrediction:
     """Predict depth D(t-1) and the poses O(t-2 -> t-1), O(t-1 -> t), and compute the loss.
 
     The sources are warped into the target t-1, so the loss needs T_source_target:
     T_{t-2 <- t-1} is the inverse of PoseNet(t-2, t-1) and T_{t <- t-1} is PoseNet(t-1, t).
     `features` supplies precomputed parts (see `continual_slam.lit.fast_path`); the result is
-    the same as without them.
+    the same as without them. `network_input`: the images the networks see when they differ
+    from the ones the loss compares (training augmentation's colour jitter,
+    `continual_slam.data.augmentation`); its geometry (size, K) must be the triplet's.
     """
     features = TripletFeatures() if features is None else features
+    seen = triplet if network_input is None else network_input
     if features.depth is None:
-        depth = depth_net(triplet.target)
+        depth = depth_net(seen.target)
     else:
         depth = depth_net.decode(
             features.depth, (triplet.target.shape[-2], triplet.target.shape[-1])
         )
     if features.pose_earlier_target is None:
-        pose_earlier_target = pose_net(triplet.earlier, triplet.target)
+        pose_earlier_target = pose_net(seen.earlier, seen.target)
     else:
         pose_earlier_target = pose_net.decode([features.pose_earlier_target])
     if features.pose_target_later is None:
-        pose_target_later = pose_net(triplet.target, triplet.later)
+        pose_target_later = pose_net(seen.target, seen.later)
     else:
         pose_target_later = pose_net.decode([features.pose_target_later])
     terms = loss(
