@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from continual_slam.data.types import Triplet, collate_triplets
-from continual_slam.lit.triplet_forward import forward_triplet
+from continual_slam.learning import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.synthetic.dataset import SyntheticSceneDataset

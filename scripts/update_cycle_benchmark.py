@@ -23,7 +23,7 @@ import time
 import torch
 
 from continual_slam.data.types import Triplet
-from continual_slam.lit.triplet_forward import TripletFeatures, forward_triplet
+from continual_slam.learning import TripletFeatures, forward_triplet
 from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
 from continual_slam.networks import DepthNet, PoseNet
 

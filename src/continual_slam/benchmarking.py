@@ -34,7 +34,7 @@ from continual_slam.deploy.build import build_trainer
 from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+from continual_slam.strategies import ContinualStrategy, SceneInfo
 
 ENVIRONMENT = "bench"
 

@@ -8,7 +8,7 @@ import torch
 from continual_slam.data.augmentation import TripletAugmentation, flip_samples
 from continual_slam.data.types import Triplet
 from continual_slam.geometry.projection import backproject
-from continual_slam.lit.triplet_forward import forward_triplet
+from continual_slam.learning import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 

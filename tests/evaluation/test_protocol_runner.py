@@ -14,11 +14,11 @@ from lightning.pytorch.loggers import WandbLogger
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
+from continual_slam.deploy import protocol as runner
+from continual_slam.deploy.protocol import run_protocol
 from continual_slam.evaluation.continual_metrics import continual_scores
 from continual_slam.evaluation.kitti_metric import kitti_errors
-from continual_slam.evaluation.protocol import runner
 from continual_slam.evaluation.protocol.replicates import replicates
-from continual_slam.evaluation.protocol.runner import run_protocol
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 

@@ -14,7 +14,7 @@ def test_ewc_estimates_fisher_at_scene_end_and_penalises_moving_away():
     assert sum(float(f.sum()) for f in strategy.fisher.values()) > 0
     learner = strategy.learners["network"]
     triplet = SceneTriplets([tiny_scene(seed=2)])[0]
-    from continual_slam.lit.triplet_forward import forward_triplet
+    from continual_slam.learning import forward_triplet
     from continual_slam.losses import SelfSupervisedLoss
 
     prediction = forward_triplet(learner.depth_net, learner.pose_net, SelfSupervisedLoss(), triplet)

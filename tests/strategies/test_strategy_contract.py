@@ -9,7 +9,7 @@ from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_s
 from continual_slam.buffers import ReplaySample
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.registry import STRATEGIES
-from continual_slam.strategies.base import SceneInfo
+from continual_slam.strategies import SceneInfo
 
 STRATEGY_NAMES = STRATEGIES.names()
 

@@ -15,7 +15,7 @@ from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
 from continual_slam.slam import OdometryBackend
-from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+from continual_slam.strategies import ContinualStrategy, SceneInfo
 
 HEIGHT, WIDTH = 32, 64
 

@@ -9,12 +9,12 @@ import pytest
 import torch
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.learning import forward_triplet
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.lit.triplet_forward import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend
-from continual_slam.strategies.base import SceneInfo
+from continual_slam.strategies import SceneInfo
 from torch.utils.data import DataLoader
 
 from continual_slam_lwf import LwfStrategy

@@ -26,7 +26,7 @@ def compose_strategy_configs(names: list[str]) -> dict[str, DictConfig]:
 
 def run_protocol_job(cfg: DictConfig, output_dir: Path) -> Path:
     """The protocol of `cfg.protocol` over every strategy it names; returns protocol.json."""
-    from continual_slam.evaluation.protocol.runner import run_protocol
+    from continual_slam.deploy.protocol import run_protocol
 
     protocol = cfg.protocol
     names = [str(name) for name in protocol.strategies]

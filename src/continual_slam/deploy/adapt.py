@@ -58,7 +58,7 @@ from continual_slam.run_state import (
     save_run_state,
     save_scene_checkpoint,
 )
-from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+from continual_slam.strategies import ContinualStrategy, SceneInfo
 
 log = logging.getLogger(__name__)
 

@@ -33,10 +33,9 @@ import torch
 from torch import Tensor, nn
 
 from continual_slam.data.types import Triplet
-from continual_slam.lit.triplet_forward import TripletFeatures
+from continual_slam.learning import Learner, TripletFeatures
 from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
 from continual_slam.networks import DepthNet, PoseNet
-from continual_slam.strategies.base import Learner
 
 #: (t-2, t-1, t): the scene's frame indices of the online triplet
 FrameIndices = tuple[int, int, int]

@@ -16,14 +16,14 @@ from torch.utils.data import IterableDataset
 from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
 from continual_slam.evaluation.frame_diagnostics import CycleLosses, FrameRecord, step_motion
+from continual_slam.learning import forward_triplet
 from continual_slam.lit.asynchronous import AsyncOptions, PoseSnapshot, UpdateWorker
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
 from continual_slam.lit.input_guard import InputGuard
-from continual_slam.lit.triplet_forward import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.slam.base import SlamBackend
-from continual_slam.strategies.base import ContinualStrategy, SceneInfo
+from continual_slam.strategies import ContinualStrategy, SceneInfo
 
 log = logging.getLogger(__name__)
 

@@ -11,8 +11,8 @@ from torch import nn
 
 from continual_slam.data.augmentation import TripletAugmentation
 from continual_slam.data.types import Triplet
+from continual_slam.learning import forward_triplet
 from continual_slam.lit.image_logging import log_image_pairs
-from continual_slam.lit.triplet_forward import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 

@@ -1,15 +1,14 @@
-"""Checkpoint import and export: the authors' CL-SLAM folders, Monodepth2 folders, and this
-project's own single-file format.
+"""Weight formats: the authors' CL-SLAM folders, Monodepth2 folders, and this project's own
+single-file format, imported into and exported from DepthNet and PoseNet.
 
-Every loader maps the foreign key names onto this project's modules, checks all files before it
-changes any weights, and refuses missing keys, unexpected keys and shape mismatches with a
-ValueError naming the file and the keys. Nothing is skipped silently.
+Every loader maps the foreign key names onto this project's modules and checks all files before
+it changes any weights (`continual_slam.networks.state_dicts`).
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -17,6 +16,14 @@ import torch
 from torch import Tensor, nn
 
 from continual_slam.atomic_io import atomic_torch_save
+from continual_slam.networks.state_dicts import (
+    Rename,
+    identity_key,
+    load_files_checked,
+    match_state_dict,
+    torch_load,
+    unchanged,
+)
 
 if TYPE_CHECKING:
     from continual_slam.networks.depth_net import DepthNet
@@ -24,111 +31,6 @@ if TYPE_CHECKING:
 
 WEIGHTS_FORMAT = "continual_slam.weights"
 WEIGHTS_VERSION = 1
-
-_MAX_LISTED = 10
-
-Rename = Callable[[str], str]
-
-
-def _identity(key: str) -> str:
-    return key
-
-
-def _torch_load(path: Path) -> Any:
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint file not found: {path}")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for truncated or foreign files
-        raise ValueError(f"{path}: cannot be read as a torch checkpoint ({err})") from err
-
-
-def read_state_dict(path: str | Path) -> dict[str, Any]:
-    """Read a plain state dict from ``path`` on the CPU (tensors only, no pickled code)."""
-    path = Path(path)
-    obj = _torch_load(path)
-    if not isinstance(obj, Mapping):
-        raise ValueError(f"{path}: expected a state dict, found {type(obj).__name__}")
-    return dict(obj)
-
-
-def _listed(keys: list[str]) -> str:
-    shown = ", ".join(keys[:_MAX_LISTED])
-    more = len(keys) - _MAX_LISTED
-    return f"{shown}, ... and {more} more" if more > 0 else shown
-
-
-def _match_state_dict(
-    module: nn.Module, state_dict: Mapping[str, Any], source: str, rename: Rename = _identity
-) -> dict[str, Tensor]:
-    """Return ``state_dict`` under the module's key names, or raise ValueError on any mismatch.
-
-    ``rename`` maps a module key to its name in the checkpoint; messages use checkpoint names.
-    Only ``num_batches_tracked`` may be absent (pre-1.0 torchvision files lack it); the module
-    keeps its own value then.
-    """
-    own = module.state_dict()
-    module_key = {rename(k): k for k in own}
-    problems = []
-    missing = [
-        ck
-        for ck, mk in module_key.items()
-        if ck not in state_dict and not mk.endswith("num_batches_tracked")
-    ]
-    unexpected = sorted(str(k) for k in state_dict if k not in module_key)
-    if missing:
-        problems.append(f"missing keys: {_listed(missing)}")
-    if unexpected:
-        problems.append(f"unexpected keys: {_listed(unexpected)}")
-    matched = {}
-    for ck, mk in module_key.items():
-        if ck not in state_dict:
-            matched[mk] = own[mk]
-            continue
-        value = state_dict[ck]
-        if not isinstance(value, Tensor):
-            problems.append(f"{ck} is a {type(value).__name__}, not a tensor")
-        elif value.shape != own[mk].shape:
-            problems.append(
-                f"shape mismatch for {ck}: checkpoint {tuple(value.shape)} "
-                f"vs model {tuple(own[mk].shape)}"
-            )
-        else:
-            matched[mk] = value
-    if problems:
-        raise ValueError(f"{source}: " + "; ".join(problems))
-    return matched
-
-
-def load_state_dict_strict(
-    module: nn.Module, state_dict: Mapping[str, Any], source: str, rename: Rename = _identity
-) -> None:
-    """Load ``state_dict`` into ``module`` strictly; ``source`` names the file in errors."""
-    module.load_state_dict(_match_state_dict(module, state_dict, source, rename), strict=True)
-
-
-Adapt = Callable[[dict[str, Any], Path], dict[str, Any]]
-
-
-def _unchanged(state: dict[str, Any], path: Path) -> dict[str, Any]:
-    return state
-
-
-def _load_files(
-    folder: str | Path, layout: list[tuple[str, nn.Module, Rename, set[str], Adapt]]
-) -> None:
-    """Read and check every (file name, module, rename, ignored keys, adapt) entry, then load
-    them all. ``adapt`` turns the file's state dict into the module's layout (or raises)."""
-    folder = Path(folder)
-    matched = []
-    for filename, module, rename, ignored, adapt in layout:
-        path = folder / filename
-        state = {k: v for k, v in read_state_dict(path).items() if k not in ignored}
-        state = adapt(state, path)
-        matched.append((module, _match_state_dict(module, state, str(path), rename)))
-    for module, state in matched:
-        module.load_state_dict(state, strict=True)
-
 
 # --- CL-SLAM (authors' release): encoders under "resnet.", decoders with named submodules. ---
 
@@ -179,22 +81,22 @@ def load_clslam_weights(folder: str | Path, depth_net: DepthNet, pose_net: PoseN
     ``optimizer.pth``. Their pose decoder predicts two frames (12 channels in ``pose_2``); the
     first frame's 6 channels, the only ones their code reads, are loaded.
     """
-    _load_files(
+    load_files_checked(
         folder,
         [
-            ("depth_encoder.pth", depth_net.encoder, _identity, _CLSLAM_ENCODER_JUNK, _unchanged),
+            ("depth_encoder.pth", depth_net.encoder, identity_key, _CLSLAM_ENCODER_JUNK, unchanged),
             (
                 "depth_decoder.pth",
                 depth_net.decoder,
                 _clslam_depth_decoder_key,
                 set(),
-                _unchanged,
+                unchanged,
             ),
-            ("pose_encoder.pth", pose_net.encoder, _identity, _CLSLAM_ENCODER_JUNK, _unchanged),
+            ("pose_encoder.pth", pose_net.encoder, identity_key, _CLSLAM_ENCODER_JUNK, unchanged),
             (
                 "pose_decoder.pth",
                 pose_net.decoder,
-                _identity,
+                identity_key,
                 set(),
                 _clslam_pose_decoder_from_release,
             ),
@@ -274,9 +176,9 @@ def load_monodepth2_weights(
             depth_net.encoder,
             _monodepth2_encoder_key,
             _MONODEPTH2_ENCODER_EXTRAS,
-            _unchanged,
+            unchanged,
         ),
-        ("depth.pth", depth_net.decoder, _monodepth2_depth_decoder_key, set(), _unchanged),
+        ("depth.pth", depth_net.decoder, _monodepth2_depth_decoder_key, set(), unchanged),
     ]
     if pose_net is not None:
         layout += [
@@ -285,11 +187,11 @@ def load_monodepth2_weights(
                 pose_net.encoder,
                 _monodepth2_encoder_key,
                 _MONODEPTH2_ENCODER_EXTRAS,
-                _unchanged,
+                unchanged,
             ),
-            ("pose.pth", pose_net.decoder, _monodepth2_pose_decoder_key, set(), _unchanged),
+            ("pose.pth", pose_net.decoder, _monodepth2_pose_decoder_key, set(), unchanged),
         ]
-    _load_files(folder, layout)
+    load_files_checked(folder, layout)
 
 
 def to_monodepth2_state_dicts(
@@ -347,7 +249,7 @@ def save_weights(
 def load_weights(path: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Any]:
     """Load a file written by :func:`save_weights` into both nets; returns its metadata."""
     path = Path(path)
-    obj = _torch_load(path)
+    obj = torch_load(path)
     if not isinstance(obj, Mapping) or obj.get("format") != WEIGHTS_FORMAT:
         raise ValueError(f"{path}: not a {WEIGHTS_FORMAT} file (format tag missing or different)")
     if obj.get("version") != WEIGHTS_VERSION:
@@ -358,8 +260,8 @@ def load_weights(path: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> di
     for entry in ("depth_net", "pose_net", "metadata"):
         if not isinstance(obj.get(entry), Mapping):
             raise ValueError(f"{path}: entry {entry!r} is missing or not a dict")
-    depth_state = _match_state_dict(depth_net, obj["depth_net"], f"{path} [depth_net]")
-    pose_state = _match_state_dict(pose_net, obj["pose_net"], f"{path} [pose_net]")
+    depth_state = match_state_dict(depth_net, obj["depth_net"], f"{path} [depth_net]")
+    pose_state = match_state_dict(pose_net, obj["pose_net"], f"{path} [pose_net]")
     depth_net.load_state_dict(depth_state, strict=True)
     pose_net.load_state_dict(pose_state, strict=True)
     return dict(obj["metadata"])

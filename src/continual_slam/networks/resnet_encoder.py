@@ -8,7 +8,7 @@ import torch
 import torchvision
 from torch import Tensor, nn
 
-from continual_slam.networks.checkpoints import load_state_dict_strict, read_state_dict
+from continual_slam.networks.state_dicts import load_state_dict_strict, read_state_dict
 
 
 class ResNetEncoder(nn.Module):

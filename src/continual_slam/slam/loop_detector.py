@@ -19,7 +19,7 @@ import torch.nn.functional as F
 import torchvision
 from torch import Tensor, nn
 
-from continual_slam.networks.checkpoints import load_state_dict_strict, read_state_dict
+from continual_slam.networks.state_dicts import load_state_dict_strict, read_state_dict
 from continual_slam.slam.base import check_settings, check_state
 
 log = logging.getLogger(__name__)

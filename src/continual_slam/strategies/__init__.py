@@ -1,6 +1,6 @@
 """Continual-learning strategies: what each online step updates and what persists."""
 
-from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 from continual_slam.strategies.dual import DualNetworkStrategy
 from continual_slam.strategies.ewc import EwcStrategy
 from continual_slam.strategies.offline import OfflineStrategy
@@ -13,7 +13,6 @@ __all__ = [
     "ExpertStrategy",
     "FixedStrategy",
     "GeneralStrategy",
-    "Learner",
     "OfflineStrategy",
     "SceneInfo",
 ]

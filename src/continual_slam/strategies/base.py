@@ -35,9 +35,8 @@ strategy that keeps per-scene attributes must extend both, or a resumed run woul
 
 from __future__ import annotations
 
-import copy
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 
 import torch
@@ -46,10 +45,8 @@ from torch import Tensor, nn
 from continual_slam.buffers import ReplayBuffer, ReplaySample
 from continual_slam.data.resize import resize_triplet
 from continual_slam.data.types import Triplet, collate_triplets
-from continual_slam.lit.triplet_forward import TripletPrediction
-from continual_slam.networks import DepthNet, PoseNet, set_requires_grad
-
-OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
+from continual_slam.learning import Learner, OptimizerFactory, TripletPrediction
+from continual_slam.networks import DepthNet, PoseNet
 
 STATE_FORMAT = "continual_slam.strategy"
 
@@ -61,63 +58,6 @@ class SceneInfo:
     name: str
     environment: str
     index: int
-
-
-class Learner(nn.Module):
-    """A DepthNet + PoseNet pair and, when it adapts, the optimiser over its trainable parameters.
-
-    With freeze_encoders the encoders (and their batch-norm statistics) never change; the whole
-    learner runs in eval mode during adaptation, so batch norm always uses running statistics.
-    """
-
-    def __init__(
-        self,
-        name: str,
-        depth_net: DepthNet,
-        pose_net: PoseNet,
-        optimizer_factory: OptimizerFactory | None,
-        freeze_encoders: bool = True,
-    ) -> None:
-        super().__init__()
-        self.name = name
-        self.depth_net = depth_net
-        self.pose_net = pose_net
-        if freeze_encoders:
-            set_requires_grad(depth_net.encoder, False)
-            set_requires_grad(pose_net.encoder, False)
-        self.eval()
-        trainable = [p for p in self.parameters() if p.requires_grad]
-        self.optimizer = None if optimizer_factory is None else optimizer_factory(trainable)
-
-    @property
-    def adapts(self) -> bool:
-        return self.optimizer is not None
-
-    def train(self, mode: bool = True) -> Learner:
-        # Online adaptation keeps batch norm on running statistics; Lightning calls train()
-        # on the module at fit start, which must not switch that on.
-        return super().train(False)
-
-    def copy_weights_from(self, other: Learner) -> None:
-        """Take the other learner's weights and start a fresh optimiser state."""
-        self.load_state_dict(other.state_dict())
-        if self.optimizer is not None:
-            self.optimizer.state.clear()
-
-    def learner_state(self) -> dict:
-        return {
-            "weights": self.state_dict(),
-            "optimizer": None if self.optimizer is None else self.optimizer.state_dict(),
-        }
-
-    def load_learner_state(self, state: dict) -> None:
-        self.load_state_dict(state["weights"], strict=True)
-        if self.optimizer is not None:
-            if state.get("optimizer") is None:
-                raise ValueError(f"learner {self.name!r}: state has no optimiser to restore")
-            # Optimizer.load_state_dict keeps the given moment tensors and then updates them in
-            # place: copy, or the source state (and any other learner loaded from it) drifts.
-            self.optimizer.load_state_dict(copy.deepcopy(state["optimizer"]))
 
 
 class ContinualStrategy(ABC):
@@ -286,8 +226,3 @@ class ContinualStrategy(ABC):
 
     def load_extra_state(self, state: dict) -> None:
         """Restore what `extra_state` returned."""
-
-
-def clone_networks(depth_net: DepthNet, pose_net: PoseNet) -> tuple[DepthNet, PoseNet]:
-    """Independent copies (a second learner must not share parameters with the first)."""
-    return copy.deepcopy(depth_net), copy.deepcopy(pose_net)

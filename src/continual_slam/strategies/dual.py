@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from continual_slam.data.types import Triplet
+from continual_slam.learning import Learner, clone_networks
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
-from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo, clone_networks
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 
 @STRATEGIES.register("dual")

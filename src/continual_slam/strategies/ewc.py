@@ -14,10 +14,10 @@ import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
-from continual_slam.lit.triplet_forward import TripletPrediction
+from continual_slam.learning import Learner, TripletPrediction
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
-from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 
 @STRATEGIES.register("ewc")

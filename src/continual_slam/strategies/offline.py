@@ -13,11 +13,11 @@ import torch
 
 from continual_slam.data.resize import resize_triplet
 from continual_slam.data.types import collate_triplets
-from continual_slam.lit.triplet_forward import forward_triplet
+from continual_slam.learning import Learner, forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
-from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo
+from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 
 @STRATEGIES.register("offline")

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from continual_slam.data.types import Triplet
+from continual_slam.learning import Learner
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
-from continual_slam.strategies.base import ContinualStrategy, Learner
+from continual_slam.strategies.base import ContinualStrategy
 
 
 class _SingleNetworkStrategy(ContinualStrategy):

@@ -14,9 +14,9 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 from continual_slam.data.types import Triplet
-from continual_slam.lit.triplet_forward import TripletPrediction
+from continual_slam.learning import Learner, TripletPrediction, clone_networks
 from continual_slam.networks import DepthNet, DepthOutput, PoseNet, PoseOutput
-from continual_slam.strategies.base import ContinualStrategy, Learner, SceneInfo, clone_networks
+from continual_slam.strategies import ContinualStrategy, SceneInfo
 from torch import Tensor, nn
 
 Outputs = tuple[Tensor, Tensor, Tensor]

@@ -2,6 +2,7 @@
 
 plan: streams and the prefix-sharing runs; replicates: which scene instances and seed each
 replicate uses; measure: errors of a deployed scene; report: tables (mean ± std over replicates,
-intervals, paired differences); figures: plots; publish: experiment loggers; runner:
-run_protocol, which ties them together; render: the docs' generated results blocks.
+intervals, paired differences); figures: plots; publish: experiment loggers; render: the docs'
+generated results blocks. The runner that deploys the streams and ties them together is
+`continual_slam.deploy.protocol.run_protocol` (a layer above evaluation).
 """

@@ -1,13 +1,13 @@
 """The protocol runner: every strategy over every stream AQ and RQ need, then tables and figures.
 
-The protocol runs `protocol.replicates` times (replicates.py: other scene instances, seed + r).
-Within replicate r, per strategy (and update-cycle count of the ablation) the needed streams
-form a prefix tree (plan.plan_runs); each run is one call of run_adaptation in
-`replicate_<r>/runs/<strategy>_c<c>/<run>/`, the root runs starting fresh from the pre-trained
-weights, the others from their parent run's saved state (init_state). Errors are measured on each
-stream's last scene with `protocol.segment_lengths_m`. protocol.json holds every raw number, the
-git commit and the resolved config; the tables and figures are drawn from it alone. A stopped
-protocol resumes: finished scenes are not run again.
+The protocol runs `protocol.replicates` times (evaluation.protocol.replicates: other scene
+instances, seed + r). Within replicate r, per strategy (and update-cycle count of the ablation)
+the needed streams form a prefix tree (evaluation.protocol.plan.plan_runs); each run is one call
+of run_adaptation in `replicate_<r>/runs/<strategy>_c<c>/<run>/`, the root runs starting fresh
+from the pre-trained weights, the others from their parent run's saved state (init_state).
+Errors are measured on each stream's last scene with `protocol.segment_lengths_m`.
+protocol.json holds every raw number, the git commit and the resolved config; the tables and
+figures are drawn from it alone. A stopped protocol resumes: finished scenes are not run again.
 """
 
 from __future__ import annotations
