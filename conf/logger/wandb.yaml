@@ -1,6 +1,6 @@
 # Weights & Biases, offline by default: `wandb sync <run dir>` uploads later.
 wandb:
-  _target_: lightning.pytorch.loggers.WandbLogger
+  _target_: continual_slam.deploy.wandb_logger.WandbLogger
   project: continual_slam
   name: null
   save_dir: ${hydra:runtime.output_dir}

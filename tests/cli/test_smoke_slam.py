@@ -1,5 +1,6 @@
 """`python train.py experiment=smoke_slam`: the smoke through the pose-graph backend closes the
-loop scene's loop and writes a non-empty map, with no hand-typed overrides."""
+loop scene's loop and writes a non-empty map, with no hand-typed overrides; its console names
+the scenes and holds none of the third-party notices a user cannot act on."""
 
 from __future__ import annotations
 
@@ -15,24 +16,32 @@ from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.slam.dense_map import read_ply
 
 LOOP_SCENE = "02_smoke_loop_smoke_loop_00"
+UNACTIONABLE = (  # continual_slam.deploy.console and deploy.wandb_logger remove these
+    "litlogger",
+    "val_dataloader",
+    "LeafSpec",
+    "anonymous setting",
+    "IterableDataset",
+    "GPU available",
+    "Epoch 0",
+)
 
 
-# About 45 s on the 2-core machine. strategy=fixed (no online updates) keeps it short; the
+# About 50 s on the 2-core machine. strategy=fixed (no online updates) keeps it short; the
 # verifier's threshold follows the networks' own odometry error, so it is the same check.
-def test_smoke_slam_accepts_its_loop_and_writes_a_map(repo_root, tmp_path):
+def test_smoke_slam_accepts_its_loop_writes_a_map_and_keeps_the_console_quiet(repo_root, tmp_path):
     run_dir = tmp_path / "run"
     command = [
         sys.executable,
         "train.py",
         "experiment=smoke_slam",
         "strategy=fixed",
-        "logger=none",
+        "logger=wandb",
         f"stream.cache_dir={tmp_path / 'scenes'}",
         f"pretraining.cache_dir={tmp_path / 'pretrained'}",
         f"hydra.run.dir={run_dir}",
-        "trainer.enable_progress_bar=false",
     ]
-    env = {**os.environ, "HYDRA_FULL_ERROR": "1", "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "HYDRA_FULL_ERROR": "1", "OMP_NUM_THREADS": "1", "WANDB_MODE": "offline"}
     result = subprocess.run(
         command, cwd=repo_root, capture_output=True, text=True, timeout=300, env=env
     )
@@ -46,6 +55,10 @@ def test_smoke_slam_accepts_its_loop_and_writes_a_map(repo_root, tmp_path):
             assert loop["frame_later"] >= 68 and loop["frame_earlier"] <= 15, loop
     points, _ = read_ply(folder / "map.ply")
     assert len(points) == metrics["map_points"] > 0
+    console = result.stdout + result.stderr
+    assert f"scene 3/3 {LOOP_SCENE}:" in console and "pre-training on cityscapes_like" in console
+    shown = [notice for notice in UNACTIONABLE if notice in console]
+    assert not shown, f"the console shows {shown}:\n{console[-3000:]}"
 
 
 @pytest.mark.parametrize(

@@ -7,11 +7,14 @@ from pathlib import Path
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from continual_slam.deploy.console import quiet_console
+
 TASKS = ("pretrain", "adapt")
 
 
 def run(cfg: DictConfig) -> Path:
     """Run the task the config names; returns the main artefact's path."""
+    quiet_console()
     output_dir = Path(HydraConfig.get().runtime.output_dir)
     task = cfg.get("task")
     if task == "pretrain":

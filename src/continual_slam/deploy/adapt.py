@@ -166,6 +166,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None
         trainer = build_trainer(
             cfg.trainer,
             output_dir,
+            progress_label=f"scene {index + 1}/{len(cfg.stream.scenes)} {folder_name}",
             logger=loggers or False,
             max_epochs=1,
             max_steps=-1,

@@ -10,6 +10,7 @@ from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
+from continual_slam.deploy.console import SceneProgressBar
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import (
     load_clslam_weights,
@@ -62,9 +63,15 @@ def build_loggers(logger_cfg: DictConfig | None) -> list[Logger]:
 
 
 def build_trainer(
-    trainer_cfg: DictConfig, output_dir: Path, callbacks: list | None = None, **kwargs
+    trainer_cfg: DictConfig,
+    output_dir: Path,
+    callbacks: list | None = None,
+    progress_label: str | None = None,
+    **kwargs,
 ) -> L.Trainer:
     """Trainer from `conf/trainer` writing under `output_dir`; `kwargs` override the config.
+
+    progress_label: what the progress bar says is running (e.g. the scene), when it is enabled.
 
     `trainer.callbacks` (a dict keyed by name, each entry with a `_target_`) adds Lightning
     callbacks after the caller's `callbacks`. Strategy, devices and num_nodes pass through as
@@ -80,6 +87,8 @@ def build_trainer(
         if not isinstance(entry, DictConfig) or "_target_" not in entry:
             raise ValueError(f"trainer.callbacks.{name}: expected a mapping with a _target_")
         extra.append(instantiate(entry))
+    if progress_label is not None and trainer_cfg.get("enable_progress_bar", True):
+        extra.append(SceneProgressBar(progress_label))
     return instantiate(
         trainer_cfg,
         default_root_dir=str(output_dir),

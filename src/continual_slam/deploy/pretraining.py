@@ -163,6 +163,7 @@ def pretrain_weights(
     trainer = build_trainer(
         cfg.trainer,
         output_dir / "pretrain",
+        progress_label=f"pre-training on {environment} ({steps} steps)",
         logger=loggers or False,
         max_steps=steps,
         max_epochs=-1,

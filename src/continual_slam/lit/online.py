@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import IterableDataset
+from torch.utils.data import IterableDataset, get_worker_info
 
 from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
@@ -64,7 +64,9 @@ class SceneFrames(IterableDataset):
     """The frames of one scene in order, for a DataLoader with batch_size=None.
 
     A frame whose image is corrupt (`CorruptImageError`) comes as an UnreadableFrame, so the
-    online loop skips it and counts it instead of stopping the scene.
+    online loop skips it and counts it instead of stopping the scene. With DataLoader workers
+    (`adaptation.num_workers`) worker w of n decodes frames w, w + n, ...; the loader takes the
+    workers' items in turn, so the frames still arrive in order and each exactly once.
     """
 
     def __init__(self, scene, first_index: int = 0) -> None:
@@ -72,7 +74,9 @@ class SceneFrames(IterableDataset):
         self.first_index = first_index
 
     def __iter__(self):
-        for index in range(self.first_index, len(self.scene)):
+        worker = get_worker_info()
+        offset, stride = (0, 1) if worker is None else (worker.id, worker.num_workers)
+        for index in range(self.first_index + offset, len(self.scene), stride):
             try:
                 yield self.scene[index]
             except CorruptImageError as error:
