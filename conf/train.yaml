@@ -23,6 +23,12 @@ adaptation:
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
   loss_scales: null         # approximation, e.g. [0]: the online loss on these scales only (null:
                             # all loss.num_scales, as the paper); docs/performance.md measures it
+  automask: false           # the online loss's auto-mask (null: loss.automask; the authors: on).
+                            # Off: with it, a wrong pose (a turn carried past the corner or into
+                            # the next scene) makes the warped error exceed the identity's, so
+                            # the pixels that would correct it are masked and the error persists;
+                            # main job, one run each: ATE 13.0/16.9/58.8/13.5 % on, 9.0/8.6/3.0/
+                            # 2.3 % off (docs/fidelity.md). Pre-training keeps loss.automask.
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
   checkpoint_every_frames: 0  # in-scene checkpoint after every N incoming frames (0: only after
                             # each scene); a killed run resumes there, ending bit-identical on CPU
@@ -45,12 +51,12 @@ adaptation:
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never
-  steps: 1000               # optimiser steps (batches) of self-supervised pre-training (the
-                            # protocol's too, so both share the cached weights; 200 were too few
-                            # for the metric scale: the first scene's path came out 0.23 long)
+  steps: 600                # optimiser steps (batches) of self-supervised pre-training (the
+                            # protocol takes 1000; 200 were too few for the metric scale: the
+                            # first scene's path came out 0.23 long; 600 give 0.89-0.97)
   batch_size: 4
   min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
-  automask_warmup_steps: 300  # the first steps train without the auto-mask: from random weights
+  automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights
                             # it hides almost every pixel (the identity beats any random warp)
                             # and the networks escape to infinite depth with a constant pose
                             # (measured at 48x160: 1000 steps with it throughout learnt a

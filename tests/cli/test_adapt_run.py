@@ -106,6 +106,7 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
         ("adaptation.loss_scales=[4]", "loss_scales must list distinct scales of 0..3"),
         ("adaptation.loss_scales=[0,0]", "loss_scales must list distinct scales"),
         ("adaptation.asynchronous.max_lag_frames=0", "max_lag_frames must be at least 1"),
+        ("adaptation.automask=2", "automask must be true, false or null"),
         ("trainer.strategy=ddp", "adapts one stream in one process"),
         ("trainer.devices=2", "adapts one stream in one process"),
     ],
@@ -156,3 +157,12 @@ def test_loss_scales_restrict_the_online_loss_only(tmp_path: Path):
     cfg = _config(TWO_SCENES + ["strategy=fixed", "adaptation.loss_scales=[0]"])
     assert build_adaptation_loss(cfg).scales == [0]
     assert build_adaptation_loss(_config(TWO_SCENES)).scales == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize(
+    ("setting", "expected"), [("null", True), ("true", True), ("false", False)]
+)
+def test_adaptation_automask_overrides_the_loss_for_the_online_updates_only(setting, expected):
+    cfg = _config(TWO_SCENES + [f"adaptation.automask={setting}", "loss.automask=true"])
+    assert build_adaptation_loss(cfg).automask is expected
+    assert cfg.loss.automask is True  # pre-training (and its cache digest) keep loss.automask

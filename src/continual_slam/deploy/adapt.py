@@ -275,11 +275,16 @@ def configure_heap(adaptation: DictConfig) -> None:
 
 
 def build_adaptation_loss(cfg: DictConfig) -> SelfSupervisedLoss:
-    """`cfg.loss`, restricted to `adaptation.loss_scales` when set (an approximation)."""
+    """`cfg.loss` as the online updates use it: restricted to `adaptation.loss_scales` when set
+    (an approximation), and with `adaptation.automask` in place of `loss.automask` when set."""
+    overrides = {}
     scales = cfg.adaptation.get("loss_scales")
-    if scales is None:
-        return instantiate(cfg.loss)
-    return instantiate(cfg.loss, scales=list(scales))
+    if scales is not None:
+        overrides["scales"] = list(scales)
+    automask = cfg.adaptation.get("automask")
+    if automask is not None:
+        overrides["automask"] = bool(automask)
+    return instantiate(cfg.loss, **overrides)
 
 
 def async_options(adaptation: DictConfig) -> AsyncOptions | None:

@@ -99,6 +99,9 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
                 "adaptation.loss_scales must list distinct scales of 0.."
                 f"{num_scales - 1} (loss.num_scales = {num_scales}), or be null; got {list(scales)}"
             )
+    automask = adaptation.get("automask")
+    if automask is not None and not isinstance(automask, bool):
+        raise ValueError(f"adaptation.automask must be true, false or null, got {automask!r}")
     asynchronous = adaptation.get("asynchronous")
     if asynchronous is not None and int(asynchronous.max_lag_frames) < 1:
         raise ValueError(
