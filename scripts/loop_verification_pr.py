@@ -41,8 +41,8 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from continual_slam.deploy.build import build_networks
+from continual_slam.evaluation.table_result import write_table_result
 from continual_slam.networks.checkpoints import load_weights
-from continual_slam.provenance import git_revision
 from continual_slam.slam.gtsam_backend import loop_transform
 from continual_slam.slam.loop_verification import PhotometricVerifier, warp_error
 from continual_slam.slam.reference_error import OdometryErrorReference
@@ -277,13 +277,9 @@ def write_table(folder: Path, results: dict, cfg, scene, first_revisit, argv_tex
             f"Scene {getattr(scene, 'scene_name', '?')} ({cfg.stream.height}x{cfg.stream.width}), "
             f"first revisit at frame {first_revisit}."
         ],
-        "git": git_revision(),
-        "command": f"python scripts/loop_verification_pr.py {argv_text}",
-        "wall_seconds": time.perf_counter() - started,
     }
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "table.json").write_text(json.dumps(table, indent=2) + "\n")
-    print(f"wrote {folder / 'table.json'}")
+    command = f"python scripts/loop_verification_pr.py {argv_text}"
+    print(f"wrote {write_table_result(folder, table, command, started)}")
 
 
 if __name__ == "__main__":

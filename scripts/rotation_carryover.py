@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from continual_slam.evaluation.carryover import carryover_rows, carryover_table
-from continual_slam.provenance import git_revision
+from continual_slam.evaluation.table_result import write_table_result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,14 +53,11 @@ def main(argv: list[str] | None = None) -> int:
         "replicate and strategy."
         + (f" Protocol run at commit `{str(source['commit'])[:12]}`." if source else "")
     ]
-    table["git"] = git_revision()
-    table["command"] = "python scripts/rotation_carryover.py " + shlex.join(
+    command = "python scripts/rotation_carryover.py " + shlex.join(
         argv if argv is not None else sys.argv[1:]
     )
-    table["wall_seconds"] = time.perf_counter() - started
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "table.json").write_text(json.dumps(table, indent=2) + "\n")
-    print(f"wrote {args.out / 'table.json'} ({len(rows)} rows)")
+    path = write_table_result(args.out, table, command, started)
+    print(f"wrote {path} ({len(rows)} rows)")
     return 0
 
 

@@ -1,0 +1,26 @@
+"""An analysis script's table written as a committed result file, `<folder>/table.json`."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.provenance import git_revision
+
+
+def write_table_result(folder: Path, table: dict, command: str, started_s: float) -> Path:
+    """folder/table.json: `table` (title, columns, rows, formats, notes) and where it came from:
+    the git commit, `command` and the wall time since `started_s` (a time.perf_counter value).
+    `cslam results render` turns it into the docs' `results:<name>:table` blocks."""
+    content = {
+        **table,
+        "git": git_revision(),
+        "command": command,
+        "wall_seconds": time.perf_counter() - started_s,
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "table.json"
+    atomic_write_bytes(path, (json.dumps(content, indent=2) + "\n").encode())
+    return path
