@@ -26,9 +26,9 @@ adaptation:
   automask: false           # the online loss's auto-mask (null: loss.automask; the authors: on).
                             # Off: with it, a wrong pose (a turn carried past the corner or into
                             # the next scene) makes the warped error exceed the identity's, so
-                            # the pixels that would correct it are masked and the error persists;
-                            # main job, one run each: ATE 13.0/16.9/58.8/13.5 % on, 9.0/8.6/3.0/
-                            # 2.3 % off (docs/fidelity.md). Pre-training keeps loss.automask.
+                            # the pixels that would correct it are masked and the error persists
+                            # (docs/fidelity.md: the main job's ATE over three seeds either way).
+                            # Pre-training keeps loss.automask.
   num_workers: 0            # DataLoader workers decoding frames ahead of the online loop
   checkpoint_every_frames: 0  # in-scene checkpoint after every N incoming frames (0: only after
                             # each scene); a killed run resumes there, ending bit-identical on CPU
