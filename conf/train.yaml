@@ -21,6 +21,10 @@ adaptation:
   min_distance_m: 0.2       # skip frames until the robot drove this far
   freeze_encoders: true
   fast_path: true           # exact reuse of frozen-encoder features; false: the naive step
+  split_replay: false       # fast path: replay batches take the online sample from the cache and
+                            # encode only the replayed ones (exact up to rounding)
+  channels_last: false      # fast path: networks in channels-last memory (the same arithmetic,
+                            # summed in another order); docs/performance.md measures both
   loss_scales: null         # approximation, e.g. [0]: the online loss on these scales only (null:
                             # all loss.num_scales, as the paper); docs/performance.md measures it
   automask: false           # the online loss's auto-mask (null: loss.automask; the authors: on).

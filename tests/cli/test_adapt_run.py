@@ -12,8 +12,9 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
-from continual_slam.deploy.adapt import build_adaptation_loss, run_adaptation
+from continual_slam.deploy.adapt import build_adaptation_loss, fast_path_options, run_adaptation
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
+from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.run_state import load_run_state
 
 TWO_SCENES = [
@@ -166,3 +167,17 @@ def test_adaptation_automask_overrides_the_loss_for_the_online_updates_only(sett
     cfg = _config(TWO_SCENES + [f"adaptation.automask={setting}", "loss.automask=true"])
     assert build_adaptation_loss(cfg).automask is expected
     assert cfg.loss.automask is True  # pre-training (and its cache digest) keep loss.automask
+
+
+def test_the_fast_path_options_are_settable_from_train_py(tmp_path: Path):
+    assert fast_path_options(_config(TWO_SCENES).adaptation) == FastPathOptions()
+    assert fast_path_options(_config(TWO_SCENES + ["adaptation.fast_path=false"]).adaptation) == (
+        FastPathOptions.naive()
+    )
+    chosen = _config(TWO_SCENES + ["adaptation.split_replay=true", "adaptation.channels_last=true"])
+    assert fast_path_options(chosen.adaptation) == FastPathOptions(
+        split_replay=True, channels_last=True
+    )
+    naive = _config(TWO_SCENES + ["adaptation.fast_path=false", "adaptation.channels_last=true"])
+    with pytest.raises(ValueError, match="need adaptation.fast_path=true"):
+        run_adaptation(naive, tmp_path)

@@ -45,6 +45,7 @@ from continual_slam.evaluation.run_summary import format_summary_table, plot_run
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
 from continual_slam.lit.asynchronous import AsyncOptions
+from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.provenance import git_revision
@@ -155,7 +156,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None
             min_distance_m=cfg.adaptation.min_distance_m,
             seed=cfg.seed + index,
             stream_step_offset=progress.logger_step,
-            fast_path=bool(cfg.adaptation.get("fast_path", True)),
+            fast_path=fast_path_options(cfg.adaptation),
             max_consecutive_faults=int(cfg.adaptation.get("max_consecutive_faults", 10)),
             checkpoint_every=checkpoint_every,
             on_checkpoint=save_checkpoint if checkpoint_every else None,
@@ -285,6 +286,16 @@ def build_adaptation_loss(cfg: DictConfig) -> SelfSupervisedLoss:
     if automask is not None:
         overrides["automask"] = bool(automask)
     return instantiate(cfg.loss, **overrides)
+
+
+def fast_path_options(adaptation: DictConfig) -> FastPathOptions:
+    """The online step's reuses: `adaptation.fast_path` (true: the exact ones, false: the naive
+    step) with `split_replay` and `channels_last` (exact up to rounding only) on request."""
+    if not adaptation.fast_path:
+        return FastPathOptions.naive()
+    return FastPathOptions(
+        split_replay=bool(adaptation.split_replay), channels_last=bool(adaptation.channels_last)
+    )
 
 
 def async_options(adaptation: DictConfig) -> AsyncOptions | None:

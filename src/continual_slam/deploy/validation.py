@@ -99,6 +99,11 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
                 "adaptation.loss_scales must list distinct scales of 0.."
                 f"{num_scales - 1} (loss.num_scales = {num_scales}), or be null; got {list(scales)}"
             )
+    if not adaptation.fast_path and (adaptation.split_replay or adaptation.channels_last):
+        raise ValueError(
+            "adaptation.split_replay and adaptation.channels_last are options of the fast path; "
+            "they need adaptation.fast_path=true"
+        )
     automask = adaptation.get("automask")
     if automask is not None and not isinstance(automask, bool):
         raise ValueError(f"adaptation.automask must be true, false or null, got {automask!r}")
