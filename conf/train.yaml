@@ -55,9 +55,10 @@ adaptation:
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never
-  steps: 600                # optimiser steps (batches) of self-supervised pre-training (the
+  steps: 800                # optimiser steps (batches) of self-supervised pre-training (the
                             # protocol takes 1000; 200 were too few for the metric scale: the
-                            # first scene's path came out 0.23 long; 600 give 0.89-0.97)
+                            # first scene's path came out 0.23 long; with 600 the first scene's
+                            # ATE was 10.8-10.9 % of the path, with 800 9.1 %, one run each)
   batch_size: 4
   min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
   automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights
