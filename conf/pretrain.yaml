@@ -24,6 +24,7 @@ optimizer:
   _partial_: true
   lr: 1.0e-4
   betas: [0.9, 0.999]
+  foreach: true             # the default per-tensor loop's results bit for bit, in fewer kernels
 
 lr_scheduler:               # 1e-4 -> 1e-5 after 15 epochs
   _target_: torch.optim.lr_scheduler.StepLR

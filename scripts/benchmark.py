@@ -24,7 +24,7 @@ from pathlib import Path
 import torch
 
 from continual_slam.benchmarking import benchmark, compose_benchmark_config, parse_fast_path
-from continual_slam.lit.asynchronous import AsyncOptions
+from continual_slam.lit.options import AsynchronousOptions
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
@@ -75,7 +75,7 @@ def main() -> None:
         compare_naive=args.compare_naive,
         ladder=args.ladder,
         repeats=args.repeats,
-        asynchronous=AsyncOptions(args.max_lag_frames, not args.no_realtime)
+        asynchronous=AsynchronousOptions(True, args.max_lag_frames, not args.no_realtime)
         if args.asynchronous
         else None,
     )

@@ -15,7 +15,7 @@ import resource
 import statistics
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import lightning as L
@@ -25,16 +25,17 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, open_dict
-from torch.utils.data import DataLoader
 
+from continual_slam.allocator import fix_mmap_threshold
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
-from continual_slam.deploy.adapt import build_adaptation_loss, build_strategy, configure_heap
+from continual_slam.deploy.adapt import build_adaptation_loss, build_strategy
 from continual_slam.deploy.build import build_trainer
-from continual_slam.lit.asynchronous import AsyncOptions
+from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.deploy.stream import Deployment, adapt_scene
 from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.strategies import ContinualStrategy, SceneInfo
+from continual_slam.lit.options import AsynchronousOptions
+from continual_slam.strategies import ContinualStrategy
 
 ENVIRONMENT = "bench"
 
@@ -179,43 +180,47 @@ def run_online(
     cfg: DictConfig,
     scene: ToyScene,
     replay: int,
-    fast_path: bool | FastPathOptions = True,
-    asynchronous: AsyncOptions | None = None,
+    fast_path: FastPathOptions,
+    asynchronous: AsynchronousOptions | None = None,
 ) -> OnlineRun:
     """Build the strategy (seeded, so every call starts from the same weights and buffer) and
     deploy it on `scene` under a Lightning Trainer; returns timings and results."""
     gc.collect()  # the previous run's objects must not count towards this run's peak memory
-    configure_heap(cfg.adaptation)
+    # synchronous unless asked: the config's asynchronous node is not what is benchmarked
+    options = replace(adaptation_options(cfg), asynchronous=asynchronous or AsynchronousOptions())
+    if options.mmap_threshold_bytes is not None:
+        fix_mmap_threshold(options.mmap_threshold_bytes)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     strategy = build_strategy(cfg)
     replay_environments = fill_replay(strategy, cfg, replay)
-    module = OnlineAdaptationModule(
-        strategy,
-        build_adaptation_loss(cfg),
-        instantiate(cfg.slam),
-        SceneInfo(name=scene.scene_name, environment=scene.environment, index=0),
-        update_cycles=cfg.adaptation.update_cycles,
-        min_distance_m=cfg.adaptation.min_distance_m,
-        seed=cfg.seed,
-        fast_path=fast_path,
-        asynchronous=asynchronous,
-    )
     timer, logger = FrameTimer(), MemoryLogger()
     cuda = cfg.trainer.accelerator == "gpu"
     if cuda:
         torch.cuda.reset_peak_memory_stats()
     _reset_peak_rss()
     with tempfile.TemporaryDirectory(prefix="cslam-bench-") as output_dir:
-        trainer = build_trainer(
-            cfg.trainer,
-            Path(output_dir),
-            logger=logger,
-            callbacks=[timer],
-            max_epochs=1,
-            max_steps=-1,
-            enable_checkpointing=False,
+
+        def make_trainer(label: str) -> L.Trainer:
+            return build_trainer(
+                cfg.trainer,
+                Path(output_dir),
+                logger=logger,
+                callbacks=[timer],
+                max_epochs=1,
+                max_steps=-1,
+                enable_checkpointing=False,
+            )
+
+        deployment = Deployment(
+            strategy,
+            build_adaptation_loss(cfg),
+            instantiate(cfg.slam),
+            options,
+            seed=int(cfg.seed),
+            loggers=[logger],
+            trainer=make_trainer,
         )
-        trainer.fit(module, train_dataloaders=DataLoader(SceneFrames(scene), batch_size=None))
+        module, _ = adapt_scene(deployment, scene, fast_path=fast_path)
     peak_rss_mb = _peak_rss_mb()
     _, T_world_cam = module.slam.odometry_trajectory()
     steps = np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:]
@@ -330,7 +335,7 @@ def benchmark(
     compare_naive: bool = False,
     ladder: bool = False,
     repeats: int = 1,
-    asynchronous: AsyncOptions | None = None,
+    asynchronous: AsynchronousOptions | None = None,
 ) -> dict:
     """The JSON-ready report: the fast path's timing and, with compare_naive, the naive path's
     with the speed-up and the largest differences; ladder adds one entry per cumulative
@@ -348,9 +353,9 @@ def benchmark(
     variants["fast"] = fast_path
     runs: dict[str, list[OnlineRun]] = {name: [] for name in variants}
     for _ in range(repeats):
-        for name, options in variants.items():
+        for name, reuses in variants.items():
             mode = asynchronous if name == "fast" else None
-            runs[name].append(run_online(cfg, scene, replay, options, mode))
+            runs[name].append(run_online(cfg, scene, replay, reuses, mode))
     fast = runs["fast"][0]
     report: dict = {
         "strategy": str(cfg.strategy._target_).rsplit(".", 1)[-1],

@@ -12,7 +12,8 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
-from continual_slam.deploy.adapt import build_adaptation_loss, fast_path_options, run_adaptation
+from continual_slam.deploy.adapt import build_adaptation_loss, run_adaptation
+from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.run_state import load_run_state
@@ -101,13 +102,12 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
         ("adaptation.min_distance_m=-1", "min_distance_m must be non-negative"),
         ("buffer.capacity=0", "buffer.capacity is 0"),
         ("strategy._target_=builtins.dict", "not a registered strategy"),
-        ("adaptation.checkpoint_every_frames=-1", "checkpoint_every_frames must be >= 0"),
+        ("adaptation.checkpoint_every_frames=-1", "checkpoint_every_frames must be at least 0"),
         ("adaptation.max_speed_mps=0", "max_speed_mps must be positive"),
         ("adaptation.max_consecutive_faults=0", "max_consecutive_faults must be at least 1"),
         ("adaptation.loss_scales=[4]", "loss_scales must list distinct scales of 0..3"),
         ("adaptation.loss_scales=[0,0]", "loss_scales must list distinct scales"),
         ("adaptation.asynchronous.max_lag_frames=0", "max_lag_frames must be at least 1"),
-        ("adaptation.automask=2", "automask must be true, false or null"),
         ("trainer.strategy=ddp", "adapts one stream in one process"),
         ("trainer.devices=2", "adapts one stream in one process"),
     ],
@@ -117,6 +117,19 @@ def test_impossible_configs_are_refused_before_any_work(tmp_path: Path, override
     with pytest.raises(ValueError, match=message):
         run_adaptation(cfg, tmp_path)
     assert not (tmp_path / "scenes").exists()
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("adaptation.automask=maybe", r"adaptation.automask"),
+        ("adaptation.update_cycles=abc", r"adaptation.update_cycles"),
+        ("adaptation.cycles=3", r"adaptation.cycles"),
+    ],
+)
+def test_wrongly_typed_or_unknown_adaptation_options_fail_when_composed(override, message):
+    with pytest.raises(Exception, match=message):
+        compose_config("train", TWO_SCENES + [override])
 
 
 def test_an_unregistered_scene_class_is_refused_naming_the_datasets(tmp_path: Path):
@@ -170,14 +183,13 @@ def test_adaptation_automask_overrides_the_loss_for_the_online_updates_only(sett
 
 
 def test_the_fast_path_options_are_settable_from_train_py(tmp_path: Path):
-    assert fast_path_options(_config(TWO_SCENES).adaptation) == FastPathOptions()
-    assert fast_path_options(_config(TWO_SCENES + ["adaptation.fast_path=false"]).adaptation) == (
-        FastPathOptions.naive()
-    )
-    chosen = _config(TWO_SCENES + ["adaptation.split_replay=true", "adaptation.channels_last=true"])
-    assert fast_path_options(chosen.adaptation) == FastPathOptions(
-        split_replay=True, channels_last=True
-    )
+    def reuses(overrides):
+        return FastPathOptions.from_adaptation(adaptation_options(_config(TWO_SCENES + overrides)))
+
+    assert reuses([]) == FastPathOptions()
+    assert reuses(["adaptation.fast_path=false"]) == FastPathOptions.naive()
+    chosen = reuses(["adaptation.split_replay=true", "adaptation.channels_last=true"])
+    assert chosen == FastPathOptions(split_replay=True, channels_last=True)
     naive = _config(TWO_SCENES + ["adaptation.fast_path=false", "adaptation.channels_last=true"])
     with pytest.raises(ValueError, match="need adaptation.fast_path=true"):
         run_adaptation(naive, tmp_path)

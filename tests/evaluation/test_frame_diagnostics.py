@@ -17,7 +17,7 @@ from PIL import Image
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 
 from continual_slam.data.files import CorruptImageError
-from continual_slam.deploy.adapt import (
+from continual_slam.deploy.outputs import (
     log_frame_diagnostics,
     write_frame_diagnostics,
     write_scene_outputs,

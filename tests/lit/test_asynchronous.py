@@ -8,8 +8,9 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
-from continual_slam.lit.asynchronous import AsyncOptions, PoseSnapshot, UpdateWorker
+from continual_slam.lit.asynchronous import PoseSnapshot, UpdateWorker
 from continual_slam.lit.online import NumericalFaultError
+from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.networks import PoseNet
 
 
@@ -71,7 +72,7 @@ def test_lag_one_adapts_on_every_triplet_exactly_as_the_synchronous_step():
         tiny_scene(num_frames=7),
         update_cycles=2,
         min_distance_m=0.0,
-        asynchronous=AsyncOptions(max_lag_frames=1, realtime=False),
+        asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=1, realtime=False),
     )
     assert module.pose_lags_frames == [1] * 5  # frames 3..7 of 7
     summary = module.async_summary()
@@ -96,7 +97,7 @@ def test_without_pacing_the_odometry_runs_ahead_within_the_bound():
         tiny_scene(num_frames=14),
         update_cycles=3,
         min_distance_m=0.0,
-        asynchronous=AsyncOptions(max_lag_frames=max_lag, realtime=False),
+        asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=max_lag, realtime=False),
     )
     lags = module.pose_lags_frames
     assert len(lags) == 12 and all(1 <= lag <= max_lag for lag in lags)
@@ -117,7 +118,7 @@ def test_realtime_pacing_feeds_frames_at_their_timestamps():
         scene,
         update_cycles=1,
         min_distance_m=0.0,
-        asynchronous=AsyncOptions(max_lag_frames=5, realtime=True),
+        asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=5, realtime=True),
     )
     assert time.perf_counter() - started >= scene.times_s[-1] - scene.times_s[0]
     assert module.async_summary()["pose_latency_s_median"] >= 0.0
@@ -133,10 +134,10 @@ def test_a_numerical_fault_in_the_worker_stops_the_scene():
             update_cycles=2,
             min_distance_m=0.0,
             max_consecutive_faults=2,
-            asynchronous=AsyncOptions(max_lag_frames=1, realtime=False),
+            asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=1, realtime=False),
         )
 
 
 def test_the_lag_bound_must_be_at_least_one_frame():
     with pytest.raises(ValueError, match="max_lag_frames"):
-        AsyncOptions(max_lag_frames=0)
+        AsynchronousOptions(enabled=True, max_lag_frames=0)

@@ -20,8 +20,8 @@ from continual_slam.benchmarking import (
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
-from continual_slam.lit.asynchronous import AsyncOptions
 from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
+from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
 from continual_slam.registry import STRATEGIES
@@ -297,7 +297,7 @@ def test_benchmark_reports_the_asynchronous_mode():
         warmup=1,
         replay=0,
         fast_path=FastPathOptions(),
-        asynchronous=AsyncOptions(max_lag_frames=2, realtime=False),
+        asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=2, realtime=False),
     )
     summary = report["asynchronous"]
     assert summary["asynchronous"] is True and 1 <= summary["pose_lag_frames_max"] <= 2

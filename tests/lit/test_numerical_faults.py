@@ -5,7 +5,8 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
-from continual_slam.lit.online import NumericalFaultError, OnlineAdaptationModule
+from continual_slam.lit.online import NumericalFaultError
+from continual_slam.lit.options import AdaptationOptions
 
 
 def _nan_loss(learner) -> torch.Tensor:
@@ -76,4 +77,4 @@ def test_too_many_faults_in_a_row_stop_the_scene_with_a_clear_error():
 
 def test_the_fault_limit_must_be_positive():
     with pytest.raises(ValueError, match="max_consecutive_faults"):
-        OnlineAdaptationModule(None, None, None, None, max_consecutive_faults=0)
+        AdaptationOptions(max_consecutive_faults=0)

@@ -10,7 +10,9 @@ from torch.utils.data import DataLoader
 
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
+from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
@@ -58,21 +60,29 @@ def run_scene(
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
 
-    With `resume` (a module's scene_checkpoint()) the scene continues at its next frame."""
+    fast_path: True, False (the naive step) or FastPathOptions; asynchronous: enabled
+    AsynchronousOptions or None. With `resume` (a module's scene_checkpoint()) the scene
+    continues at its next frame."""
+    if isinstance(fast_path, FastPathOptions):
+        reuses = fast_path
+    else:
+        reuses = FastPathOptions() if fast_path else FastPathOptions.naive()
     module = OnlineAdaptationModule(
         strategy,
         SelfSupervisedLoss(),
         OdometryBackend() if slam is None else slam,
         SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
-        update_cycles=update_cycles,
-        min_distance_m=min_distance_m,
+        AdaptationOptions(
+            update_cycles=update_cycles,
+            min_distance_m=min_distance_m,
+            max_consecutive_faults=max_consecutive_faults,
+            checkpoint_every_frames=checkpoint_every,
+            asynchronous=asynchronous or AsynchronousOptions(),
+        ),
         seed=seed,
-        fast_path=fast_path,
-        max_consecutive_faults=max_consecutive_faults,
-        checkpoint_every=checkpoint_every,
+        fast_path=reuses,
         on_checkpoint=on_checkpoint,
         resume=resume,
-        asynchronous=asynchronous,
     )
     trainer = L.Trainer(
         accelerator="cpu",

@@ -11,6 +11,7 @@ from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.learning import forward_triplet
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend
@@ -43,7 +44,7 @@ def run_scene(strategy, scene, index: int = 0, seed: int = 0) -> OnlineAdaptatio
         SelfSupervisedLoss(),
         OdometryBackend(),
         SceneInfo(name=f"scene_{index:02d}", environment=scene.environment, index=index),
-        update_cycles=2,
+        AdaptationOptions(update_cycles=2),
         seed=seed,
     )
     trainer = L.Trainer(

@@ -7,19 +7,9 @@ import functools
 import json
 import sys
 
+from continual_slam.cli.arguments import positive_float
 from continual_slam.evaluation.alignment import ALIGNMENTS
-from continual_slam.evaluation.kitti_metric import kitti_errors
-from continual_slam.evaluation.trajectory_io import read_kitti_pose_pair, read_times
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
+from continual_slam.evaluation.trajectory_reports import ate_report, kitti_report, rpe_report
 
 
 def add_eval_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -63,7 +53,7 @@ def add_eval_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     rpe.add_argument(
         "--delta",
-        type=_positive_float,
+        type=positive_float,
         default=1.0,
         help="pair spacing in --delta-unit (default: 1)",
     )
@@ -89,61 +79,12 @@ def _guarded(name: str, evaluate, args: argparse.Namespace) -> int:
 
 
 def _kitti(args: argparse.Namespace) -> tuple[dict, str]:
-    gt, pred = read_kitti_pose_pair(args.gt, args.pred)
-    times_s = None if args.times is None else read_times(args.times, count=len(gt))
-    errors = kitti_errors(gt, pred, times_s, align=args.align)
-    result = {**errors.to_dict(), "align": args.align}
-    if errors.t_err_percent is None:
-        return result, "no segment: the ground-truth path is shorter than 100 m"
-    lines = [
-        f"t_err {errors.t_err_percent:.4f} %   r_err {errors.r_err_deg_per_100m:.4f} deg/100 m"
-        f"   ({errors.segments} segments, alignment {args.align})"
-    ]
-    for title, unit, bins in (
-        ("per length", "m", errors.per_length),
-        ("per speed", "m/s", errors.per_speed),
-    ):
-        if bins:
-            lines.append(f"{title}:")
-        lines += [
-            f"  {key:5g} {unit:<3}  t_err {b.t_err_percent:8.4f} %   "
-            f"r_err {b.r_err_deg_per_100m:8.4f} deg/100 m   ({b.segments} segments)"
-            for key, b in bins.items()
-        ]
-    return result, "\n".join(lines)
-
-
-def _format_statistics(title: str, unit: str, statistics: dict, align: str) -> str:
-    values = "   ".join(
-        f"{name} {value:.6f}" for name, value in statistics.items() if name != "count"
-    )
-    return f"{title} ({unit}, {statistics['count']} values, alignment {align}): {values}"
+    return kitti_report(args.gt, args.pred, args.times, args.align)
 
 
 def _ate(args: argparse.Namespace) -> tuple[dict, str]:
-    from continual_slam.evaluation.trajectory_metrics import ape_statistics  # evo: only here
-
-    gt, pred = read_kitti_pose_pair(args.gt, args.pred)
-    statistics = ape_statistics(gt, pred, align=args.align)
-    result = {**statistics, "unit": "m", "align": args.align}
-    return result, _format_statistics("ATE", "m", statistics, args.align)
+    return ate_report(args.gt, args.pred, args.align)
 
 
 def _rpe(args: argparse.Namespace) -> tuple[dict, str]:
-    from continual_slam.evaluation.trajectory_metrics import rpe_statistics  # evo: only here
-
-    gt, pred = read_kitti_pose_pair(args.gt, args.pred)
-    statistics = rpe_statistics(
-        gt, pred, args.delta, args.delta_unit, args.relation, align=args.align
-    )
-    unit = "m" if args.relation == "translation" else "deg"
-    result = {
-        **statistics,
-        "unit": unit,
-        "relation": args.relation,
-        "delta": args.delta,
-        "delta_unit": args.delta_unit,
-        "align": args.align,
-    }
-    title = f"RPE {args.relation}, delta {args.delta:g} {args.delta_unit}"
-    return result, _format_statistics(title, unit, statistics, args.align)
+    return rpe_report(args.gt, args.pred, args.delta, args.delta_unit, args.relation, args.align)

@@ -72,24 +72,13 @@ def _add(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from continual_slam.evaluation.protocol.render import (
-        default_markdown_files,
-        draw_result_figures,
-        render_files,
-    )
+    from continual_slam.evaluation.protocol.render import render_repository
 
-    root = args.root
-    results_dir = args.results_dir or root / "docs" / "results"
-    try:
-        label = results_dir.resolve().relative_to(root.resolve()).as_posix()
-    except ValueError:
-        label = results_dir.as_posix()
-    files = args.files or default_markdown_files(root)
-    problems = render_files(files, results_dir, check=args.check, results_dir_label=label)
-    if args.figures and not args.check:
-        for folder in sorted(path for path in results_dir.iterdir() if path.is_dir()):
-            for path in draw_result_figures(folder):
-                print(f"drew {path}")
+    files, problems, drawn = render_repository(
+        args.root, args.results_dir, args.files, check=args.check, figures=args.figures
+    )
+    for path in drawn:
+        print(f"drew {path}")
     for problem in problems:
         print(problem, file=sys.stderr)
     if problems:

@@ -6,30 +6,11 @@ import argparse
 import sys
 import time
 
+from continual_slam.cli.arguments import positive_int, scene_index
 from continual_slam.registry import UnknownNameError
 from continual_slam.synthetic.environments import get_environment, list_environments
 from continual_slam.synthetic.scene import SyntheticScene
 from continual_slam.synthetic.writer import write_kitti_scene
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
-def _scene_index(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 0 <= value <= 99:
-        raise argparse.ArgumentTypeError(f"scene must be in 0..99 (two digits), got {value}")
-    return value
 
 
 def add_synth_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -51,22 +32,22 @@ def add_synth_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scene",
         required=True,
-        type=_scene_index,
+        type=scene_index,
         metavar="K",
         help="scene index (0..99); even scenes drive a loop",
     )
     parser.add_argument(
-        "--frames", required=True, type=_positive_int, metavar="N", help="number of frames"
+        "--frames", required=True, type=positive_int, metavar="N", help="number of frames"
     )
     parser.add_argument(
         "--height",
-        type=_positive_int,
+        type=positive_int,
         metavar="H",
         help="image height (default: the environment's camera)",
     )
     parser.add_argument(
         "--width",
-        type=_positive_int,
+        type=positive_int,
         metavar="W",
         help="image width (default: the environment's camera)",
     )

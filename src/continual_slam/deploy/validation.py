@@ -5,6 +5,7 @@ from __future__ import annotations
 from hydra.utils import get_class
 from omegaconf import DictConfig
 
+from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.registry import REGISTRIES
 from continual_slam.slam.loop_verification import THRESHOLDS
 
@@ -56,25 +57,7 @@ def _check_verifier(slam) -> None:
 
 def validate_adaptation_config(cfg: DictConfig) -> None:
     """Refuse impossible values and unknown components before the run builds anything."""
-    adaptation = cfg.adaptation
-    if int(adaptation.update_cycles) < 1:
-        raise ValueError(
-            f"adaptation.update_cycles must be at least 1, got {adaptation.update_cycles}"
-        )
-    if float(adaptation.min_distance_m) < 0:
-        raise ValueError(
-            f"adaptation.min_distance_m must be non-negative, got {adaptation.min_distance_m}"
-        )
-    if int(adaptation.get("max_consecutive_faults", 10)) < 1:
-        raise ValueError(
-            "adaptation.max_consecutive_faults must be at least 1, got "
-            f"{adaptation.max_consecutive_faults}"
-        )
-    if int(adaptation.get("checkpoint_every_frames") or 0) < 0:
-        raise ValueError(
-            "adaptation.checkpoint_every_frames must be >= 0 (0: no in-scene checkpoints), got "
-            f"{adaptation.checkpoint_every_frames}"
-        )
+    options = adaptation_options(cfg)  # the types and AdaptationOptions' own checks
     trainer = cfg.get("trainer") or {}
     distributed = {
         key: trainer.get(key)
@@ -87,35 +70,12 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
             "distributed training is for pre-training (--config-name pretrain), and sweeps run "
             "in parallel through a Hydra launcher (docs/scaling.md)"
         )
-    scales = adaptation.get("loss_scales")
-    if scales is not None:
-        num_scales = int(cfg.loss.num_scales)
-        if (
-            not scales
-            or len(set(scales)) != len(scales)
-            or not set(scales) <= set(range(num_scales))
-        ):
-            raise ValueError(
-                "adaptation.loss_scales must list distinct scales of 0.."
-                f"{num_scales - 1} (loss.num_scales = {num_scales}), or be null; got {list(scales)}"
-            )
-    if not adaptation.fast_path and (adaptation.split_replay or adaptation.channels_last):
+    scales = options.loss_scales
+    num_scales = int(cfg.loss.num_scales)
+    if scales is not None and not set(scales) <= set(range(num_scales)):
         raise ValueError(
-            "adaptation.split_replay and adaptation.channels_last are options of the fast path; "
-            "they need adaptation.fast_path=true"
-        )
-    automask = adaptation.get("automask")
-    if automask is not None and not isinstance(automask, bool):
-        raise ValueError(f"adaptation.automask must be true, false or null, got {automask!r}")
-    asynchronous = adaptation.get("asynchronous")
-    if asynchronous is not None and int(asynchronous.max_lag_frames) < 1:
-        raise ValueError(
-            "adaptation.asynchronous.max_lag_frames must be at least 1 (a pose cannot wait for "
-            f"its own frame's updates), got {asynchronous.max_lag_frames}"
-        )
-    if not float(adaptation.get("max_speed_mps", 70.0)) > 0:
-        raise ValueError(
-            f"adaptation.max_speed_mps must be positive, got {adaptation.max_speed_mps}"
+            f"adaptation.loss_scales must list distinct scales of 0..{num_scales - 1} "
+            f"(loss.num_scales = {num_scales}), or be null; got {list(scales)}"
         )
     if not cfg.stream.get("scenes"):
         raise ValueError("stream.scenes is empty: a deployment needs at least one scene")

@@ -4,7 +4,7 @@ In the synchronous step a frame's pose waits for its update cycles (seconds on a
 asynchronous mode the online module answers every frame at once with the odometry learner's
 PoseNet as it stands (a :class:`PoseSnapshot`, refreshed after each finished frame of updates),
 and hands the frame's triplet to an :class:`UpdateWorker` thread that runs the update cycles
-behind the camera:
+behind the camera (the options: `continual_slam.lit.options.AsynchronousOptions`):
 
 - the worker holds one running and at most one pending triplet; a newer triplet replaces the
   pending one, which is then never adapted on (counted as not adapted; the camera does not wait);
@@ -25,25 +25,11 @@ import copy
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import torch
 
 from continual_slam.networks import PoseNet
-
-
-@dataclass(frozen=True)
-class AsyncOptions:
-    """max_lag_frames: the oldest weights (in used frames) a pose may come from (>= 1);
-    realtime: pace the incoming frames by their timestamps (a live camera)."""
-
-    max_lag_frames: int = 10
-    realtime: bool = True
-
-    def __post_init__(self) -> None:
-        if self.max_lag_frames < 1:
-            raise ValueError(f"max_lag_frames must be at least 1, got {self.max_lag_frames}")
 
 
 class PoseSnapshot:

@@ -34,6 +34,7 @@ from torch import Tensor, nn
 
 from continual_slam.data.types import Triplet
 from continual_slam.learning import Learner, TripletFeatures
+from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
 from continual_slam.networks import DepthNet, PoseNet
 
@@ -69,6 +70,14 @@ class FastPathOptions:
         needs = ("across_triplets", "share_between_learners", "split_replay")
         if not self.encoder_features and any(getattr(self, name) for name in needs):
             raise ValueError(f"{', '.join(needs)} need encoder_features")
+
+    @classmethod
+    def from_adaptation(cls, options: AdaptationOptions) -> FastPathOptions:
+        """The reuses `options` ask for: the exact ones (options.fast_path), with split_replay
+        and channels_last on request, or none (the naive step)."""
+        if not options.fast_path:
+            return cls.naive()
+        return cls(split_replay=options.split_replay, channels_last=options.channels_last)
 
     @classmethod
     def naive(cls) -> FastPathOptions:

@@ -17,10 +17,11 @@ from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
 from continual_slam.evaluation.frame_diagnostics import CycleLosses, FrameRecord, step_motion
 from continual_slam.learning import forward_triplet
-from continual_slam.lit.asynchronous import AsyncOptions, PoseSnapshot, UpdateWorker
+from continual_slam.lit.asynchronous import PoseSnapshot, UpdateWorker
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
 from continual_slam.lit.input_guard import InputGuard
+from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.slam.base import SlamBackend
 from continual_slam.strategies import ContinualStrategy, SceneInfo
@@ -90,7 +91,10 @@ class SceneFrames(IterableDataset):
 class OnlineAdaptationModule(L.LightningModule):
     """Runs a strategy over one scene with manual optimisation.
 
-    Each training step receives one incoming Frame. Faulty input is handled by the InputGuard's
+    `options` (AdaptationOptions, `continual_slam.lit.options`) hold every setting; the module
+    uses update_cycles, min_distance_m, the fast path's, max_speed_mps, max_consecutive_faults,
+    checkpoint_every_frames and asynchronous. Each training step receives one incoming Frame.
+    Faulty input is handled by the InputGuard's
     documented policy (`continual_slam.lit.input_guard`); frames under the min-distance are
     skipped (their motion carried over). With three used frames (t-2, t-1, t) the strategy's
     learners are updated `update_cycles` times (see `continual_slam.strategies.base` for the hook
@@ -98,10 +102,10 @@ class OnlineAdaptationModule(L.LightningModule):
     frame of a scene gets its pose from a forward pass without updates, the first defines the
     world frame.
 
-    fast_path (default True) computes what frozen encoders and the images give once and reuses
-    it across the update cycles, triplets and learners, bit-identically to the naive step
-    (`continual_slam.lit.fast_path`); False recomputes everything in every cycle (the naive
-    step); FastPathOptions picks single reuses.
+    The fast path (options.fast_path, default on) computes what frozen encoders and the images
+    give once and reuses it across the update cycles, triplets and learners, bit-identically to
+    the naive step (`continual_slam.lit.fast_path`); off recomputes everything in every cycle
+    (the naive step); `fast_path=FastPathOptions(...)` picks single reuses instead.
 
     Numerical faults: an update whose loss or gradient is not finite is skipped before the
     optimiser step (weights and optimiser state stay as they were), counted in
@@ -112,13 +116,13 @@ class OnlineAdaptationModule(L.LightningModule):
     why skipped, step, speed, losses, median depth, wall time), from values the step computes
     anyway (`continual_slam.evaluation.frame_diagnostics` writes them).
 
-    In-scene checkpoints: with checkpoint_every = K > 0, `on_checkpoint(module)` is called after
-    every K-th incoming frame; `scene_checkpoint()` is what the rest of the scene depends on
+    In-scene checkpoints: with checkpoint_every_frames = K > 0, `on_checkpoint(module)` is called
+    after every K-th incoming frame; `scene_checkpoint()` is what the rest of the scene depends on
     besides the strategy's state_dict. A module built with `resume=` such a checkpoint (and the
     strategy's state_dict loaded) continues the scene where it was taken, bit-identically; feed it
     `SceneFrames(scene, first_index=checkpoint["next_frame"])`.
 
-    Asynchronous mode (`asynchronous=AsyncOptions(...)`, off by default): every frame's pose
+    Asynchronous mode (options.asynchronous.enabled, off by default): every frame's pose
     comes at once from a snapshot of the odometry PoseNet while a worker thread runs the update
     cycles behind, with a bounded lag (`continual_slam.lit.asynchronous`); poses from the update
     cycles are not used, Lightning's backward and optimiser-step hooks are bypassed in the worker
@@ -131,32 +135,25 @@ class OnlineAdaptationModule(L.LightningModule):
         loss: SelfSupervisedLoss,
         slam: SlamBackend,
         scene: SceneInfo,
-        update_cycles: int = 5,
-        min_distance_m: float = 0.2,
+        options: AdaptationOptions | None = None,
+        *,
         seed: int = 0,
         stream_step_offset: int = 0,
-        fast_path: bool | FastPathOptions = True,
-        max_consecutive_faults: int = 10,
-        checkpoint_every: int = 0,
         on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
         resume: dict | None = None,
-        max_speed_mps: float = 70.0,
-        asynchronous: AsyncOptions | None = None,
+        fast_path: FastPathOptions | None = None,
     ) -> None:
         super().__init__()
-        if update_cycles < 1:
-            raise ValueError(f"update_cycles must be at least 1, got {update_cycles}")
-        if max_consecutive_faults < 1:
-            raise ValueError(
-                f"max_consecutive_faults must be at least 1, got {max_consecutive_faults}"
-            )
-        if checkpoint_every < 0 or (checkpoint_every and on_checkpoint is None):
-            raise ValueError("checkpoint_every must be >= 0, and > 0 only with on_checkpoint")
+        options = AdaptationOptions() if options is None else options
+        checkpoint_every = options.checkpoint_every_frames
+        if checkpoint_every and on_checkpoint is None:
+            raise ValueError("adaptation.checkpoint_every_frames > 0 needs on_checkpoint")
         if resume is not None and resume.get("scene") != scene.name:
             raise ValueError(
                 f"the checkpoint is of scene {resume.get('scene')!r}, not {scene.name!r}"
             )
-        self.max_consecutive_faults = max_consecutive_faults
+        self.options = options
+        self.max_consecutive_faults = options.max_consecutive_faults
         self.checkpoint_every = checkpoint_every
         self.on_checkpoint = on_checkpoint
         self.resume = resume
@@ -166,13 +163,12 @@ class OnlineAdaptationModule(L.LightningModule):
         self.loss = loss
         self.slam = slam
         self.scene = scene
-        self.update_cycles = update_cycles
-        self.gate = MinDistanceGate(min_distance_m)
-        self.input_guard = InputGuard(max_speed_mps)
+        self.update_cycles = options.update_cycles
+        self.gate = MinDistanceGate(options.min_distance_m)
+        self.input_guard = InputGuard(options.max_speed_mps)
         self.noise_generator = torch.Generator().manual_seed(seed)
         self.stream_step_offset = stream_step_offset
-        if not isinstance(fast_path, FastPathOptions):
-            fast_path = FastPathOptions() if fast_path else FastPathOptions.naive()
+        fast_path = FastPathOptions.from_adaptation(options) if fast_path is None else fast_path
         self.fast_path = fast_path
         self.feature_cache = FrozenFeatureCache(loss, fast_path) if fast_path.caches else None
         self.window: deque[Frame] = deque(maxlen=3)
@@ -184,7 +180,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.nonfinite_updates = 0
         self.consecutive_faults = 0
         self.seconds_adapting = 0.0
-        self.asynchronous = asynchronous
+        self.asynchronous = options.asynchronous if options.asynchronous.enabled else None
         self._worker: UpdateWorker | None = None
         self._snapshot: PoseSnapshot | None = None
         self._clock: tuple[float, float] | None = None  # (wall, timestamp) of the first frame

@@ -181,6 +181,31 @@ def render_files(
     return problems
 
 
+def render_repository(
+    root: Path,
+    results_dir: Path | None = None,
+    files: list[Path] | None = None,
+    check: bool = False,
+    figures: bool = False,
+) -> tuple[list[Path], list[BlockProblem], list[Path]]:
+    """`cslam results render`: the blocks of `files` (default: README.md and docs/*.md) from
+    `results_dir` (default: <root>/docs/results), with provenance lines naming it relative to
+    `root`; `figures` also re-draws every result's figures (not with `check`). Returns the
+    files, the problems (see render_files) and the figures drawn."""
+    results_dir = results_dir or root / "docs" / "results"
+    try:
+        label = results_dir.resolve().relative_to(root.resolve()).as_posix()
+    except ValueError:
+        label = results_dir.as_posix()
+    files = files or default_markdown_files(root)
+    problems = render_files(files, results_dir, check=check, results_dir_label=label)
+    drawn: list[Path] = []
+    if figures and not check:
+        for folder in sorted(path for path in results_dir.iterdir() if path.is_dir()):
+            drawn += draw_result_figures(folder)
+    return files, problems, drawn
+
+
 RUN_SCENE_FILES = ("trajectory.txt", "ground_truth.txt")
 
 

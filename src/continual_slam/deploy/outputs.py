@@ -1,0 +1,157 @@
+"""What a deployment writes: per scene `scenes/NN_<environment>_<scene>/` (trajectory.txt in
+KITTI format, frame_indices.txt, metrics.json, trajectory.png, ground_truth.txt where the scene
+has ground truth, the per-frame frames.csv and diagnostics.png, the SLAM backend's outputs) and
+per run summary.json, summary.png and the printed table; the scene scalars, the frames table and
+the figures also reach the loggers (W&B, CSV)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from lightning.pytorch.loggers import Logger, WandbLogger
+
+from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.evaluation.frame_diagnostics import (
+    frames_table,
+    plot_frame_diagnostics,
+    with_ground_truth_steps,
+    write_frames_csv,
+)
+from continual_slam.evaluation.plots import plot_trajectory_top_down
+from continual_slam.evaluation.run_summary import format_summary_table, plot_run_summary
+from continual_slam.evaluation.trajectory_io import format_kitti_poses
+from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
+from continual_slam.lit.online import OnlineAdaptationModule
+from continual_slam.provenance import git_revision
+
+
+class RunWriter:
+    """Writes a run folder; `summary` holds one row per finished scene (read back on resume)."""
+
+    def __init__(self, output_dir: Path, loggers: list[Logger] | None = None) -> None:
+        self.output_dir = Path(output_dir)
+        self.loggers = list(loggers or [])
+        path = self.output_dir / "summary.json"
+        self.summary: list[dict] = json.loads(path.read_text())["scenes"] if path.exists() else []
+
+    def write_scene(
+        self, folder_name: str, module: OnlineAdaptationModule, scene, wall_s: float, step: int
+    ) -> dict:
+        """All of one finished scene's files and logged values; returns its metrics."""
+        folder = self.output_dir / "scenes" / folder_name
+        metrics = write_scene_outputs(folder, module, scene, wall_s)
+        for logger in self.loggers:
+            logger.log_metrics(
+                {f"scene/{k}": v for k, v in metrics.items() if isinstance(v, int | float)},
+                step=step,
+            )
+        columns, rows = write_frame_diagnostics(folder, module, scene)
+        log_frame_diagnostics(self.loggers, folder, columns, rows, step)
+        self.summary.append({"scene": folder_name, **metrics})
+        return metrics
+
+    def write_summary(self, command: str | None, wall_seconds: float) -> Path:
+        """summary.json: the scene rows and where they came from (git revision, the command
+        line, the wall time of this call)."""
+        content = {
+            "scenes": self.summary,
+            "git": git_revision(),
+            "command": command,
+            "wall_seconds": wall_seconds,
+        }
+        path = self.output_dir / "summary.json"
+        atomic_write_bytes(path, (json.dumps(content, indent=2) + "\n").encode())
+        return path
+
+    def finish(self) -> None:
+        """summary.png (to the loggers too) and the summary table on the console."""
+        if self.summary:
+            figure = self.output_dir / "summary.png"
+            plot_run_summary(figure, self.output_dir / "scenes", self.summary)
+            for logger in self.loggers:
+                if isinstance(logger, WandbLogger):
+                    logger.log_image(key="summary", images=[str(figure)])
+        print(format_summary_table(self.summary))
+
+
+def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wall_s: float) -> dict:
+    """Trajectory, frame indices, metrics.json and trajectory.png of one finished scene."""
+    folder.mkdir(parents=True, exist_ok=True)
+    frame_indices, pred_T_world_cam = module.slam.trajectory()
+    atomic_write_bytes(folder / "trajectory.txt", format_kitti_poses(pred_T_world_cam).encode())
+    atomic_write_bytes(
+        folder / "frame_indices.txt", "".join(f"{i}\n" for i in frame_indices).encode()
+    )
+    metrics: dict = {
+        "environment": module.scene.environment,
+        "frames_total": module.frames_total,
+        "frames_used": module.frames_used,
+        "frames_skipped": module.frames_skipped,
+        "frames_unreadable": len(module.unreadable_frames),
+        "speed_source": getattr(scene, "speed_source_description", None),
+        "unreadable_frame_indices": module.unreadable_frames,
+        "nonfinite_updates": module.nonfinite_updates,
+        **module.input_guard.counts,
+        "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
+        "wall_seconds": wall_s,
+        **module.async_summary(),
+        **module.slam.summary(),
+        **module.slam.write_outputs(folder),
+    }
+    gt_all = getattr(scene, "ground_truth_T_world_cam", None)
+    gt = None
+    if gt_all is not None and len(frame_indices) >= 2:
+        gt = np.asarray(gt_all)[frame_indices]
+        times = getattr(scene, "times_s", None)
+        times = None if times is None else np.asarray(times)[frame_indices]
+        metrics.update(scene_trajectory_metrics(gt, pred_T_world_cam, times))
+        _, odometry_T_world_cam = module.slam.odometry_trajectory()
+        metrics["ate_m_odometry"] = scene_trajectory_metrics(gt, odometry_T_world_cam, times)[
+            "ate_m"
+        ]
+        gt = np.linalg.inv(gt[0]) @ gt
+        atomic_write_bytes(folder / "ground_truth.txt", format_kitti_poses(gt).encode())
+    else:
+        metrics.update(
+            {
+                "t_err_percent": None,
+                "r_err_deg_per_100m": None,
+                "ate_m": None,
+                "rpe_trans_m": None,
+                "ate_m_odometry": None,
+            }
+        )
+    atomic_write_bytes(folder / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
+    plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
+    return metrics
+
+
+def write_frame_diagnostics(
+    folder: Path, module: OnlineAdaptationModule, scene
+) -> tuple[list[str], list[list]]:
+    """frames.csv and diagnostics.png of one finished scene (ground-truth steps where the scene
+    has ground truth); returns the CSV's columns and rows."""
+    records = module.frame_records
+    gt_T_world_cam = getattr(scene, "ground_truth_T_world_cam", None)
+    if gt_T_world_cam is not None:
+        records = with_ground_truth_steps(records, gt_T_world_cam)
+    learners = [learner.name for learner in module.strategy.updating_learners()]
+    write_frames_csv(folder / "frames.csv", records, learners)
+    plot_frame_diagnostics(folder / "diagnostics.png", records, learners, folder.name)
+    return frames_table(records, learners)
+
+
+def log_frame_diagnostics(
+    loggers: list[Logger], folder: Path, columns: list[str], rows: list[list], step: int
+) -> None:
+    """The scene's frames.csv as a W&B table and its diagnostics.png as an image (the
+    per-frame scalars reached every logger while the scene ran)."""
+    for logger in loggers:
+        if isinstance(logger, WandbLogger):
+            key = f"scene/{folder.name}"
+            logger.log_table(key=f"{key}/frames", columns=columns, data=rows, step=step)
+            logger.log_image(
+                key=f"{key}/diagnostics", images=[str(folder / "diagnostics.png")], step=step
+            )

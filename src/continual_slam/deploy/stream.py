@@ -1,0 +1,300 @@
+"""Deploying a strategy over a stream of scenes, from Python objects alone:
+
+    deployment = Deployment(strategy, SelfSupervisedLoss(automask=False), OdometryBackend())
+    summary_path = run_stream(deployment, [scene_a, scene_b], Path("runs/mine"))
+
+Per scene: an `OnlineAdaptationModule` under a Lightning Trainer adapts on every incoming frame,
+the `RunWriter` writes the scene's folder, then the state theta_i goes to `state/` (resumable:
+a run folder that already holds state continues with the next unfinished scene, inside it from
+`state/scene_checkpoint.pt` when `options.checkpoint_every_frames` > 0). `python train.py` builds
+the same objects from its config (`continual_slam.deploy.adapt.run_adaptation`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import lightning as L
+from lightning.pytorch.loggers import Logger
+from torch.utils.data import DataLoader, IterableDataset
+
+from continual_slam.allocator import fix_mmap_threshold, release_free_heap
+from continual_slam.deploy.console import SceneProgressBar
+from continual_slam.deploy.outputs import RunWriter
+from continual_slam.lit.fast_path import FastPathOptions
+from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.lit.options import AdaptationOptions
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.run_state import (
+    SCENE_CHECKPOINT_FILE,
+    SceneCheckpoint,
+    StreamProgress,
+    load_run_state,
+    load_scene_checkpoint,
+    remove_scene_checkpoint,
+    save_run_state,
+    save_scene_checkpoint,
+)
+from continual_slam.slam.base import SlamBackend
+from continual_slam.strategies import ContinualStrategy, SceneInfo
+
+log = logging.getLogger(__name__)
+
+TrainerFactory = Callable[[str], L.Trainer]
+"""Builds the Trainer of one scene; the argument is the progress bar's label."""
+
+
+@dataclass
+class Deployment:
+    """Everything a stream runs with.
+
+    - `strategy`: with its learners' initial weights (pre-trained or not) and its buffer.
+    - `loss`: the online updates' loss.
+    - `slam`: the backend that turns poses into the trajectory (one instance for the stream,
+      reset at each scene start).
+    - `options`: see AdaptationOptions.
+    - `seed`: scene i's module draws its noise from seed + i.
+    - `loggers`: Lightning loggers (W&B, CSV).
+    - `trainer`: a TrainerFactory (None: one CPU process, `cpu_trainer`).
+    - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
+    """
+
+    strategy: ContinualStrategy
+    loss: SelfSupervisedLoss
+    slam: SlamBackend
+    options: AdaptationOptions = field(default_factory=AdaptationOptions)
+    seed: int = 0
+    loggers: list[Logger] = field(default_factory=list)
+    trainer: TrainerFactory | None = None
+    start_step: int = 0
+
+
+def cpu_trainer(
+    output_dir: Path | None, loggers: list[Logger], progress_bar: bool = True
+) -> TrainerFactory:
+    """One CPU process, one epoch over the scene, logging every 10 frames; Lightning's files
+    under `output_dir` (None: the working directory)."""
+
+    def make(label: str) -> L.Trainer:
+        return L.Trainer(
+            accelerator="cpu",
+            devices=1,
+            max_epochs=1,
+            max_steps=-1,
+            log_every_n_steps=10,
+            logger=loggers or False,
+            enable_checkpointing=False,
+            enable_model_summary=False,
+            enable_progress_bar=progress_bar,
+            callbacks=[SceneProgressBar(label)] if progress_bar else [],
+            default_root_dir=None if output_dir is None else str(output_dir),
+        )
+
+    return make
+
+
+def scene_folder_name(index: int, scene) -> str:
+    """`NN_<environment>_<scene>`: the scene's folder under scenes/ and its name in the state."""
+    return f"{index:02d}_{scene.environment}_{scene.scene_name}"
+
+
+def run_stream(
+    deployment: Deployment,
+    scenes: Sequence,
+    output_dir: Path,
+    command: str | None = None,
+    init_state: Path | None = None,
+) -> Path:
+    """Deploy over `scenes` (each with scene_name, environment, len and frames by index, and
+    optionally ground_truth_T_world_cam and times_s); returns the path of summary.json.
+
+    A run folder with saved state resumes it; otherwise `init_state` (another run's state
+    folder) replaces the strategy's state, and the starting state is saved. `command` is
+    recorded in summary.json with the wall time of this call."""
+    call_started = time.perf_counter()
+    output_dir = Path(output_dir)
+    strategy, options = deployment.strategy, deployment.options
+    if options.mmap_threshold_bytes is not None:
+        fix_mmap_threshold(options.mmap_threshold_bytes)
+    # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
+    warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
+    state_dir = output_dir / "state"
+    progress = _restore(strategy, state_dir, init_state, deployment.start_step)
+    checkpoint = _valid_scene_checkpoint(state_dir, progress)
+    if checkpoint is not None:
+        strategy.load_state_dict(checkpoint.strategy_state)
+        log.info(
+            "resuming scene %s at frame %d",
+            checkpoint.scene_folder,
+            checkpoint.module_state["next_frame"],
+        )
+    if deployment.trainer is None:
+        deployment = replace(deployment, trainer=cpu_trainer(output_dir, deployment.loggers))
+    writer = RunWriter(output_dir, deployment.loggers)
+    for index in range(len(scenes)):
+        scene = scenes[index]
+        folder_name = scene_folder_name(index, scene)
+        if index < len(progress.completed_scenes):
+            if progress.completed_scenes[index] != folder_name:
+                raise ValueError(
+                    f"{state_dir}: the saved state finished scene "
+                    f"{progress.completed_scenes[index]!r} at position {index}, but the stream "
+                    f"now has {folder_name!r} there; use a new run folder"
+                )
+            continue
+        log.info("scene %d/%d: %s", index + 1, len(scenes), folder_name)
+        resume = None
+        if checkpoint is not None:
+            if checkpoint.scene_folder != folder_name:
+                raise ValueError(
+                    f"{state_dir / SCENE_CHECKPOINT_FILE} is inside scene "
+                    f"{checkpoint.scene_folder!r}, but the stream now has {folder_name!r} there; "
+                    "use a new run folder"
+                )
+            resume, checkpoint = checkpoint.module_state, None
+
+        def save_checkpoint(module: OnlineAdaptationModule, folder_name=folder_name) -> None:
+            save_scene_checkpoint(
+                state_dir,
+                SceneCheckpoint(
+                    strategy.state_dict(), progress, folder_name, module.scene_checkpoint()
+                ),
+            )
+
+        module, wall_s = adapt_scene(
+            deployment,
+            scene,
+            index,
+            label=f"scene {index + 1}/{len(scenes)} {folder_name}",
+            logger_step=progress.logger_step,
+            resume=resume,
+            on_checkpoint=save_checkpoint if options.checkpoint_every_frames else None,
+        )
+        step = progress.logger_step + module.frames_total
+        writer.write_scene(folder_name, module, scene, wall_s, step)
+        progress.completed_scenes.append(folder_name)
+        progress.logger_step = step
+        save_run_state(state_dir, strategy.state_dict(), progress)
+        remove_scene_checkpoint(state_dir)
+        if strategy.buffer is not None:
+            strategy.buffer.purge()
+        writer.write_summary(command, time.perf_counter() - call_started)
+        if options.release_heap_after_scene:
+            release_free_heap()
+    writer.finish()
+    return output_dir / "summary.json"
+
+
+def adapt_scene(
+    deployment: Deployment,
+    scene,
+    index: int = 0,
+    *,
+    label: str | None = None,
+    logger_step: int = 0,
+    resume: dict | None = None,
+    on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
+    fast_path: FastPathOptions | None = None,
+) -> tuple[OnlineAdaptationModule, float]:
+    """Adapt on one scene (the stream's `index`-th) under a Lightning Trainer, writing nothing;
+    returns the finished module (trajectory, records, counts) and the wall time of the fit.
+
+    resume: a module's scene_checkpoint() to continue from (the strategy's state loaded);
+    fast_path: single reuses instead of the options' (the benchmarks' ladder)."""
+    info = SceneInfo(name=str(scene.scene_name), environment=str(scene.environment), index=index)
+    module = scene_module(
+        deployment,
+        info,
+        logger_step=logger_step,
+        resume=resume,
+        on_checkpoint=on_checkpoint,
+        fast_path=fast_path,
+    )
+    first_index = 0 if resume is None else int(resume["next_frame"])
+    frames = SceneFrames(scene, first_index)
+    wall_s = fit_scene(deployment, module, frames, label or scene_folder_name(index, scene))
+    return module, wall_s
+
+
+def scene_module(
+    deployment: Deployment,
+    info: SceneInfo,
+    *,
+    logger_step: int = 0,
+    resume: dict | None = None,
+    on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
+    fast_path: FastPathOptions | None = None,
+) -> OnlineAdaptationModule:
+    """The online module of the scene `info` (its noise seeded with seed + info.index)."""
+    return OnlineAdaptationModule(
+        deployment.strategy,
+        deployment.loss,
+        deployment.slam,
+        info,
+        deployment.options,
+        seed=deployment.seed + info.index,
+        stream_step_offset=logger_step,
+        on_checkpoint=on_checkpoint,
+        resume=resume,
+        fast_path=fast_path,
+    )
+
+
+def fit_scene(
+    deployment: Deployment,
+    module: OnlineAdaptationModule,
+    frames: IterableDataset,
+    label: str,
+    num_workers: int | None = None,
+) -> float:
+    """Run `module` over `frames` (an iterable of Frame, with a length) under the deployment's
+    Trainer; returns the wall time. num_workers: DataLoader workers (None: the options')."""
+    make_trainer = deployment.trainer or cpu_trainer(None, deployment.loggers)
+    trainer = make_trainer(label)
+    workers = deployment.options.num_workers if num_workers is None else num_workers
+    loader = DataLoader(frames, batch_size=None, num_workers=workers)
+    started = time.perf_counter()
+    trainer.fit(module, train_dataloaders=loader)
+    return time.perf_counter() - started
+
+
+def _restore(
+    strategy: ContinualStrategy, state_dir: Path, init_state: Path | None, start_step: int
+) -> StreamProgress:
+    """The progress to continue from, with the strategy's state loaded: the run folder's own
+    state, else `init_state`'s (progress from zero); else the strategy as given, saved."""
+    saved = load_run_state(state_dir)
+    if saved is not None:
+        strategy_state, progress = saved
+        strategy.load_state_dict(strategy_state)
+        log.info("resuming %s after %d scenes", state_dir, len(progress.completed_scenes))
+        return progress
+    if init_state is not None:
+        source = Path(init_state).expanduser()
+        saved = load_run_state(source)
+        if saved is None:
+            raise FileNotFoundError(f"init_state {source} holds no saved state")
+        strategy.load_state_dict(saved[0])
+        log.info("starting from the state in %s", source)
+        return StreamProgress()
+    progress = StreamProgress(logger_step=start_step)
+    save_run_state(state_dir, strategy.state_dict(), progress)
+    return progress
+
+
+def _valid_scene_checkpoint(state_dir: Path, progress: StreamProgress) -> SceneCheckpoint | None:
+    """The in-scene checkpoint that continues `progress`, or None; a stale one is removed."""
+    checkpoint = load_scene_checkpoint(state_dir)
+    if checkpoint is None:
+        return None
+    if checkpoint.progress.completed_scenes != progress.completed_scenes:
+        # killed after the scene's state was saved and before its checkpoint was removed
+        log.info("removing the stale in-scene checkpoint of %s", checkpoint.scene_folder)
+        remove_scene_checkpoint(state_dir)
+        return None
+    return checkpoint
