@@ -65,6 +65,15 @@ def align_trajectory(
     """A new (N, 4, 4) prediction aligned to the (N, 4, 4) ground truth; inputs are not touched.
 
     A similarity (s, R, t) maps each predicted pose to [R R_i | s R t_i + t].
+
+    A prediction at half the true scale, aligned by its least-squares scale:
+
+        >>> gt = np.tile(np.eye(4), (3, 1, 1))
+        >>> gt[:, 0, 3] = [0.0, 1.0, 2.0]
+        >>> half = gt.copy()
+        >>> half[:, 0, 3] *= 0.5
+        >>> align_trajectory(gt, half, "scale")[:, 0, 3].tolist()
+        [0.0, 1.0, 2.0]
     """
     if align not in ALIGNMENTS:
         raise ValueError(f"unknown alignment {align!r}; choose one of {', '.join(ALIGNMENTS)}")

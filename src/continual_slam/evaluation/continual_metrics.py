@@ -40,7 +40,10 @@ def adaptation_streams(pretrain: str, scenes: Sequence[str]) -> list[Stream]:
     """The AQ set D: pretrain followed by every ordering of every non-empty subset of scenes.
 
     scenes holds one fixed scene per environment; for (a, b) this is the paper's
-    D = {p -> a, p -> b, p -> a -> b, p -> b -> a}.
+    D = {p -> a, p -> b, p -> a -> b, p -> b -> a}:
+
+        >>> [format_stream(stream) for stream in adaptation_streams("c", ["k", "r"])]
+        ['c -> k', 'c -> r', 'c -> k -> r', 'c -> r -> k']
     """
     return [
         (pretrain, *order)

@@ -23,7 +23,17 @@ def heading_change_deg(T_world_cam: np.ndarray) -> float:
     """The range of headings a trajectory covers, in degrees: max - min of the unwrapped heading.
 
     A straight drive gives about 0, one right-angle turn 90 (also when it later turns back), a
-    lap round a block 360. 0 for fewer than two poses."""
+    lap round a block 360. 0 for fewer than two poses.
+
+    Turning right in two steps of 45 degrees (rotations about the camera's y axis):
+
+        >>> angles = np.radians([0.0, 45.0, 90.0])
+        >>> poses = np.tile(np.eye(4), (3, 1, 1))
+        >>> poses[:, 0, 0] = poses[:, 2, 2] = np.cos(angles)
+        >>> poses[:, 0, 2], poses[:, 2, 0] = np.sin(angles), -np.sin(angles)
+        >>> round(heading_change_deg(poses), 6)
+        90.0
+    """
     if len(T_world_cam) < 2:
         return 0.0
     heading = headings_rad(T_world_cam)

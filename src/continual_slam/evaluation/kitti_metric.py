@@ -158,6 +158,20 @@ def kitti_errors(
     Both trajectories (N, 4, 4); align: none, scale, se3 or sim3 (see evaluation.alignment),
     applied to the prediction before the segments are measured. segment_lengths_m: the devkit's
     100..800 m unless given (shorter ones for scenes shorter than 100 m; no longer devkit-exact).
+
+    A 150 m straight drive estimated 10 % too short. Each 100 m segment ends at the first frame
+    strictly beyond 100 m, here 101 m on, so the error is 10.1 m per 100 m; aligning the scale
+    removes it:
+
+        >>> gt = np.tile(np.eye(4), (151, 1, 1))
+        >>> gt[:, 2, 3] = np.arange(151.0)
+        >>> short = gt.copy()
+        >>> short[:, 2, 3] *= 0.9
+        >>> errors = kitti_errors(gt, short)
+        >>> round(errors.t_err_percent, 6), round(errors.r_err_deg_per_100m, 6), errors.segments
+        (10.1, 0.0, 5)
+        >>> round(kitti_errors(gt, short, align="scale").t_err_percent, 6)
+        0.0
     """
     lengths_m = tuple(float(length) for length in segment_lengths_m)
     if not lengths_m or min(lengths_m) <= 0.0:

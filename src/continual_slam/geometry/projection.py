@@ -278,6 +278,12 @@ def rescale_intrinsics(K: torch.Tensor, scale_x: float, scale_y: float) -> torch
     cx' = (cx + 0.5) * scale_x - 0.5, likewise fy and cy with scale_y. (Monodepth2 scales cx by
     scale_x alone, which is off by (scale - 1) / 2 pixels.)
 
+    Halving a 32x96 image:
+
+        >>> K = torch.tensor([[100.0, 0.0, 47.5], [0.0, 100.0, 15.5], [0.0, 0.0, 1.0]])
+        >>> rescale_intrinsics(K, 0.5, 0.5).tolist()
+        [[50.0, 0.0, 23.5], [0.0, 50.0, 7.5], [0.0, 0.0, 1.0]]
+
     Args:
         K: (B, 3, 3) or (3, 3) intrinsics.
         scale_x: new width / old width.

@@ -92,6 +92,14 @@ def transform_to_pose_vector(transform: torch.Tensor) -> tuple[torch.Tensor, tor
 def invert_transform(transform: torch.Tensor) -> torch.Tensor:
     """Inverse of rigid transforms in closed form, ``[R^T | -R^T t]``.
 
+    A quarter turn about y and a metre forward, composed with its inverse, is the identity:
+
+        >>> T = pose_vector_to_transform(
+        ...     torch.tensor([[0.0, torch.pi / 2, 0.0]]), torch.tensor([[0.0, 0.0, 1.0]])
+        ... )
+        >>> torch.allclose(invert_transform(T) @ T, torch.eye(4), atol=1e-6)
+        True
+
     Args:
         transform: (..., 4, 4) rigid transforms ``T_dst_src``.
 
