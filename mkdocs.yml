@@ -54,6 +54,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Datasets: datasets.md
+  - Live use: live.md
   - Strategies and buffers: strategies-and-buffers.md
   - Extending:
       - extending/index.md

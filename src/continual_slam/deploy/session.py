@@ -1,0 +1,349 @@
+"""A live session: frames handed over one at a time, poses back at once.
+
+    slam = ContinualSLAM.from_config(["strategy=dual"], output_dir=Path("runs/live"))
+    slam.start_scene("kitti_like", K, image_size=(96, 320))
+    for image_rgb, timestamp_s, speed_mps in camera:
+        result = slam.step(image_rgb, timestamp_s, speed_mps)   # result.T_world_cam, ...
+    slam.end_scene()          # the scene's folder and the state theta_i, as train.py writes them
+    slam.close()
+
+The session runs the batch job's own per-scene code (`scene_module` and `fit_scene`: the
+OnlineAdaptationModule under a Lightning Trainer) in a worker thread whose frames come from
+`step()`, and writes through the same `RunWriter` and state files as `run_stream`; so a scene fed
+frame by frame gives `train.py`'s trajectory bit for bit (tests/deploy/test_session.py), and a
+session continues the state of a batch run (`init_state`, or the same run folder) and back.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from lightning.pytorch.callbacks import Callback
+from torch.utils.data import IterableDataset
+
+from continual_slam.data.resize import ImageFit
+from continual_slam.data.types import Frame
+from continual_slam.deploy.outputs import RunWriter
+from continual_slam.deploy.stream import (
+    Deployment,
+    cpu_trainer,
+    fit_scene,
+    scene_folder_name,
+    scene_module,
+)
+from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
+from continual_slam.run_state import StreamProgress, load_run_state, save_run_state
+from continual_slam.strategies import SceneInfo
+
+_END_OF_SCENE = object()
+
+
+@dataclass
+class StepResult:
+    """What one `step()` did with its frame.
+
+    - `frame_index`: the frame's position in the scene (0, 1, ...).
+    - `used`: whether the frame entered the odometry; else `skip_reason` says why
+      (`min_distance`, `bad_timestamp`, `bad_image`, `unreadable`).
+    - `adapted`: whether the networks were updated on the triplet ending at this frame.
+    - `T_world_cam`: (4, 4) the camera pose in the scene's world frame (the first used frame's
+      camera; KITTI convention), None for a skipped frame.
+    - `T_prev_cur`: (4, 4) the motion from the previous used frame, None for a skipped frame
+      and for the scene's first used one.
+    - `seconds`: wall time of the step.
+    """
+
+    frame_index: int
+    used: bool
+    skip_reason: str | None
+    adapted: bool
+    T_world_cam: np.ndarray | None
+    T_prev_cur: np.ndarray | None
+    seconds: float
+
+
+@dataclass
+class LiveScene:
+    """A scene whose frames arrive through `step()`: its name, environment and camera.
+
+    K_native: (3, 3) intrinsics of the incoming images; fit: how they reach the networks' size
+    (its native_size is the incoming images' (H, W))."""
+
+    scene_name: str
+    environment: str
+    K_native: torch.Tensor
+    fit: ImageFit
+    speed_source_description: str = "step() argument"
+
+    @property
+    def K(self) -> torch.Tensor:
+        return self.fit.intrinsics(self.K_native).float()
+
+    def frame(
+        self, index: int, image: np.ndarray, timestamp_s: float, speed_mps: float | None
+    ) -> Frame | UnreadableFrame:
+        """The Frame as the datasets' loaders make it, or an UnreadableFrame for an image of
+        another size than the scene's (skipped and counted, as a loader's corrupt image)."""
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise ValueError(
+                f"step() takes (H, W, 3) uint8 RGB images, got {image.dtype} {image.shape}"
+            )
+        if tuple(image.shape[:2]) != tuple(self.fit.native_size):
+            return UnreadableFrame(
+                index,
+                f"image {index} is {image.shape[1]}x{image.shape[0]}, the scene's images are "
+                f"{self.fit.native_size[1]}x{self.fit.native_size[0]}",
+            )
+        rgb = self.fit.image(image.astype(np.float32) / np.float32(255.0))
+        return Frame(
+            image=torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).clamp(0, 1),
+            K=self.K,
+            timestamp_s=float(timestamp_s),
+            speed_mps=float("nan") if speed_mps is None else float(speed_mps),
+            index=index,
+        )
+
+
+class _HandedOverFrames(IterableDataset):
+    """The frames `step()` hands over, in order, until the scene ends.
+
+    It has a length (an upper bound, `max_frames`) so that Lightning does not fetch a frame ahead
+    of the one it processes (it prefetches only from iterables of unknown length)."""
+
+    def __init__(self, max_frames: int) -> None:
+        self.max_frames = max_frames
+        self.inbox: queue.Queue = queue.Queue(maxsize=1)
+
+    def __iter__(self):
+        while (item := self.inbox.get()) is not _END_OF_SCENE:
+            yield item
+
+    def __len__(self) -> int:
+        return self.max_frames
+
+
+class _FrameDone(Callback):
+    """Tells the session that the Trainer has finished a frame."""
+
+    def __init__(self, outbox: queue.Queue) -> None:
+        self.outbox = outbox
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        self.outbox.put("frame")
+
+
+class ContinualSLAM:
+    """Continual SLAM on frames as they arrive; see the module docstring.
+
+    output_dir: the run folder (as train.py's): per-scene folders, summary.json, state/. With
+    saved state there the session continues it; else `init_state` (another run's state folder)
+    replaces the strategy's state. step_timeout_s: how long step() waits for a frame's result.
+    """
+
+    def __init__(
+        self,
+        deployment: Deployment,
+        output_dir: Path,
+        init_state: Path | None = None,
+        step_timeout_s: float = 600.0,
+    ) -> None:
+        self.deployment = deployment
+        self.output_dir = Path(output_dir)
+        self.step_timeout_s = step_timeout_s
+        self.state_dir = self.output_dir / "state"
+        self.writer = RunWriter(self.output_dir, deployment.loggers)
+        self.progress = self._restore(init_state)
+        self._scene: LiveScene | None = None
+        self._frames: _HandedOverFrames | None = None
+        self._module: OnlineAdaptationModule | None = None
+        self._thread: threading.Thread | None = None
+        self._events: queue.Queue = queue.Queue()
+        self._error: BaseException | None = None
+        self._wall_s = 0.0
+        self._frame_count = 0
+
+    @classmethod
+    def from_config(
+        cls,
+        overrides: list[str] | None = None,
+        output_dir: Path = Path("outputs/live"),
+        config_dir: Path | None = None,
+    ) -> ContinualSLAM:
+        """The session of `python train.py <overrides>`'s config (its strategy, pre-training,
+        loss, backend, options and loggers; its stream is not used). config_dir: the folder of
+        train.yaml (default: this checkout's conf/)."""
+        from hydra import compose, initialize_config_dir
+
+        from continual_slam.deploy.adapt import deployment_from_config
+
+        config_dir = config_dir or Path(__file__).resolve().parents[3] / "conf"
+        if not (Path(config_dir) / "train.yaml").is_file():
+            raise FileNotFoundError(f"no train.yaml in {config_dir}: pass config_dir")
+        with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
+            cfg = compose("train", overrides=list(overrides or []))
+        init_state = cfg.get("init_state")
+        deployment = deployment_from_config(cfg, Path(output_dir))
+        return cls(deployment, output_dir, Path(str(init_state)) if init_state else None)
+
+    def _restore(self, init_state: Path | None) -> StreamProgress:
+        strategy = self.deployment.strategy
+        saved = load_run_state(self.state_dir)
+        if saved is not None:
+            strategy.load_state_dict(saved[0])
+            return saved[1]
+        progress = StreamProgress(logger_step=self.deployment.start_step)
+        if init_state is not None:
+            saved = load_run_state(Path(init_state))
+            if saved is None:
+                raise FileNotFoundError(f"init_state {init_state} holds no saved state")
+            strategy.load_state_dict(saved[0])
+            progress = StreamProgress()
+        save_run_state(self.state_dir, strategy.state_dict(), progress)
+        return progress
+
+    # --- scenes ----------------------------------------------------------------------------
+
+    def start_scene(
+        self,
+        environment: str,
+        intrinsics: np.ndarray,
+        image_size: tuple[int, int],
+        native_size: tuple[int, int] | None = None,
+        name: str | None = None,
+        fit: str = "resize",
+        max_frames: int = 10**9,
+    ) -> None:
+        """Begin a scene of `environment` (the replay buffer's label).
+
+        intrinsics: (3, 3) in pixels of the incoming images, which are `native_size` (H, W;
+        default: image_size); image_size: (H, W) the networks see, reached by `fit` ("resize"
+        or "crop", as the datasets' loaders); name: the scene's (default `live_NN`);
+        max_frames: the most frames the scene may take."""
+        if self._scene is not None:
+            raise RuntimeError(f"scene {self._scene.scene_name!r} is still running: end_scene()")
+        index = len(self.progress.completed_scenes)
+        size = (int(image_size[0]), int(image_size[1]))
+        self._scene = LiveScene(
+            scene_name=name or f"live_{index:02d}",
+            environment=str(environment),
+            K_native=torch.as_tensor(np.asarray(intrinsics, dtype=np.float64)),
+            fit=ImageFit(tuple(native_size or size), size, fit),
+        )
+        info = SceneInfo(
+            name=self._scene.scene_name, environment=self._scene.environment, index=index
+        )
+        self._module = scene_module(self.deployment, info, logger_step=self.progress.logger_step)
+        self._frames = _HandedOverFrames(max_frames)
+        self._frame_count = 0
+        self._error = None
+        done = _FrameDone(self._events)
+        make = self.deployment.trainer or cpu_trainer(
+            self.output_dir, self.deployment.loggers, progress_bar=False
+        )
+
+        def make_trainer(label: str):
+            trainer = make(label)
+            trainer.callbacks.append(done)
+            return trainer
+
+        deployment = Deployment(
+            self.deployment.strategy,
+            self.deployment.loss,
+            self.deployment.slam,
+            self.deployment.options,
+            seed=self.deployment.seed,
+            loggers=self.deployment.loggers,
+            trainer=make_trainer,
+        )
+        module, frames, label = self._module, self._frames, scene_folder_name(index, self._scene)
+
+        def run() -> None:
+            try:
+                self._wall_s = fit_scene(deployment, module, frames, label, num_workers=0)
+            except BaseException as error:  # handed to the caller of step() / end_scene()
+                self._error = error
+            finally:
+                self._events.put("scene")
+
+        self._thread = threading.Thread(target=run, name="continual-slam-scene", daemon=True)
+        self._thread.start()
+
+    def step(
+        self, image: np.ndarray, timestamp_s: float, speed_mps: float | None = None
+    ) -> StepResult:
+        """Process one (H, W, 3) uint8 RGB image taken at `timestamp_s` (s) while the robot moved
+        at `speed_mps` (None: no reading; the last valid one is used, and counted)."""
+        if self._scene is None:
+            raise RuntimeError("no scene is running: start_scene() first")
+        started = time.perf_counter()
+        frame = self._scene.frame(self._frame_count, image, timestamp_s, speed_mps)
+        self._frame_count += 1
+        self._frames.inbox.put(frame)
+        self._wait_for("frame")
+        record = self._module.frame_records[-1]
+        T_world_cam = T_prev_cur = None
+        if record.used:
+            _, poses = self._module.slam.odometry_trajectory()
+            T_world_cam = poses[-1]
+            if len(poses) > 1:
+                T_prev_cur = np.linalg.inv(poses[-2]) @ poses[-1]
+        return StepResult(
+            frame_index=frame.index,
+            used=record.used,
+            skip_reason=record.skip_reason,
+            adapted=bool(record.losses),
+            T_world_cam=T_world_cam,
+            T_prev_cur=T_prev_cur,
+            seconds=time.perf_counter() - started,
+        )
+
+    def end_scene(self) -> dict:
+        """Finish the scene: its folder (trajectory, metrics, diagnostics), summary.json and the
+        state theta_i; returns the scene's metrics."""
+        if self._scene is None:
+            raise RuntimeError("no scene is running")
+        self._frames.inbox.put(_END_OF_SCENE)
+        self._wait_for("scene")
+        module, scene = self._module, self._scene
+        self._thread.join()
+        self._scene = self._frames = self._module = self._thread = None
+        index = len(self.progress.completed_scenes)
+        folder_name = scene_folder_name(index, scene)
+        step = self.progress.logger_step + module.frames_total
+        metrics = self.writer.write_scene(folder_name, module, scene, self._wall_s, step)
+        self.progress.completed_scenes.append(folder_name)
+        self.progress.logger_step = step
+        strategy = self.deployment.strategy
+        save_run_state(self.state_dir, strategy.state_dict(), self.progress)
+        if strategy.buffer is not None:
+            strategy.buffer.purge()
+        self.writer.write_summary(None, self._wall_s)
+        return metrics
+
+    def close(self) -> None:
+        """End a running scene (writing it and the state) and the worker thread."""
+        if self._scene is not None:
+            self.end_scene()
+        self.writer.finish()
+
+    def _wait_for(self, event: str) -> None:
+        """Block until the worker reports `event`; its error (or the scene ending early) is
+        raised here, and the scene is then over (the state of the last finished scene stays)."""
+        try:
+            reported = self._events.get(timeout=self.step_timeout_s)
+        except queue.Empty:
+            raise TimeoutError(
+                f"the scene's worker reported nothing within {self.step_timeout_s} s"
+            ) from None
+        if self._error is not None or reported != event:
+            error = self._error or RuntimeError("the scene's worker stopped before its end")
+            self._thread.join()
+            self._scene = self._frames = self._module = self._thread = None
+            self._error = None
+            raise error

@@ -1,0 +1,152 @@
+"""The live session against the batch job: the same frames give the same files."""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+
+import cv2
+import lightning as L
+import numpy as np
+import pytest
+import torch
+
+from continual_slam.buffers import UnboundedBuffer
+from continual_slam.data.folder import FolderScene
+from continual_slam.data.toy import ToyScene
+from continual_slam.deploy.session import ContinualSLAM
+from continual_slam.deploy.stream import Deployment, cpu_trainer, run_stream
+from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.slam import OdometryBackend
+from continual_slam.strategies import DualNetworkStrategy, ExpertStrategy
+
+HEIGHT, WIDTH, FRAMES = 32, 64, 7
+
+
+def _write_folder_scene(root: Path, seed: int, environment: str) -> FolderScene:
+    """A toy scene as a folder of PNGs (the layout of `dataset=folder`), read back."""
+    toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=seed)
+    (root / "images").mkdir(parents=True)
+    times_s, speeds_mps = [], []
+    for index in range(FRAMES):
+        frame = toy[index]
+        rgb = (frame.image.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        cv2.imwrite(str(root / "images" / f"{index:06d}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        times_s.append(frame.timestamp_s)
+        speeds_mps.append(frame.speed_mps)
+    K = toy[0].K.numpy()
+    (root / "intrinsics.yaml").write_text(
+        f"fx: {K[0, 0]}\nfy: {K[1, 1]}\ncx: {K[0, 2]}\ncy: {K[1, 2]}\n"
+    )
+    (root / "times.txt").write_text("".join(f"{t!r}\n" for t in times_s))
+    (root / "speed.csv").write_text(
+        "".join(f"{t!r},{v!r}\n" for t, v in zip(times_s, speeds_mps, strict=True))
+    )
+    return FolderScene(
+        root=str(root), height=HEIGHT, width=WIDTH, environment=environment, scene_name=root.name
+    )
+
+
+def _deployment(strategy_cls, output_dir: Path, options: AdaptationOptions) -> Deployment:
+    L.seed_everything(0, workers=True)
+    strategy = strategy_cls(
+        depth_net=DepthNet(),
+        pose_net=PoseNet(),
+        optimizer=functools.partial(torch.optim.Adam, lr=1e-4, foreach=True),
+        buffer=UnboundedBuffer(seed=0) if strategy_cls.uses_replay else None,
+    )
+    return Deployment(
+        strategy,
+        SelfSupervisedLoss(automask=False),
+        OdometryBackend(),
+        options,
+        trainer=cpu_trainer(output_dir, [], progress_bar=False),
+    )
+
+
+def _files(run_dir: Path) -> dict[str, bytes]:
+    return {
+        str(path.relative_to(run_dir)): path.read_bytes()
+        for path in sorted((run_dir / "scenes").rglob("*.txt"))
+    }
+
+
+SYNCHRONOUS = AdaptationOptions(update_cycles=2)
+LAG_ONE = AdaptationOptions(
+    update_cycles=2,
+    asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=1, realtime=False),
+)
+
+
+@pytest.mark.parametrize(
+    "strategy_cls, options",
+    [(DualNetworkStrategy, SYNCHRONOUS), (ExpertStrategy, SYNCHRONOUS), (ExpertStrategy, LAG_ONE)],
+    ids=["dual", "expert", "expert-async-lag1"],
+)
+def test_frames_fed_through_step_give_the_batch_jobs_files(tmp_path, strategy_cls, options):
+    scenes = [
+        _write_folder_scene(tmp_path / "data" / f"cam_{s}", seed=s, environment=f"env{s}")
+        for s in (0, 1)
+    ]
+    batch_dir, live_dir = tmp_path / "batch", tmp_path / "live"
+    run_stream(_deployment(strategy_cls, batch_dir, options), scenes, batch_dir)
+
+    session = ContinualSLAM(_deployment(strategy_cls, live_dir, options), live_dir)
+    for scene in scenes:
+        # the PNGs are written at the networks' size: the scene's K is the native one
+        session.start_scene(
+            scene.environment, scene.K.numpy(), (HEIGHT, WIDTH), name=scene.scene_name
+        )
+        for index, path in enumerate(scene.image_paths):
+            rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+            result = session.step(rgb, scene.times_s[index], scene.speeds_mps[index])
+            assert result.frame_index == index and result.used
+            assert result.T_world_cam.shape == (4, 4)
+            if not options.asynchronous.enabled:  # behind the camera, updates come later
+                assert result.adapted == (index >= 2)  # a triplet from the third frame on
+        session.end_scene()
+    session.close()
+
+    assert _files(live_dir) == _files(batch_dir)
+    assert len(_files(batch_dir)) == 2 * 2  # trajectory and frame indices of each scene
+    live_rows = json.loads((live_dir / "summary.json").read_text())["scenes"]
+    batch_rows = json.loads((batch_dir / "summary.json").read_text())["scenes"]
+    assert [r["scene"] for r in live_rows] == [r["scene"] for r in batch_rows]
+
+
+def test_bad_images_are_refused_or_skipped_and_counted(tmp_path):
+    scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")
+    session = ContinualSLAM(
+        _deployment(ExpertStrategy, tmp_path / "run", SYNCHRONOUS), tmp_path / "run"
+    )
+    session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH))
+    rgb = cv2.cvtColor(cv2.imread(str(scene.image_paths[0])), cv2.COLOR_BGR2RGB)
+    with pytest.raises(ValueError, match="uint8 RGB"):
+        session.step(rgb.astype(np.float32), 0.0, 1.0)
+    assert session.step(rgb, 0.0, 8.0).used
+    wrong_size = session.step(np.zeros((HEIGHT + 1, WIDTH, 3), np.uint8), 0.1, 8.0)
+    assert not wrong_size.used and wrong_size.skip_reason == "unreadable"
+    late = session.step(rgb, 0.0, 8.0)  # not after the last admitted frame's time
+    assert not late.used and late.skip_reason == "bad_timestamp"
+    metrics = session.end_scene()
+    session.close()
+    assert metrics["frames_unreadable"] == 1 and metrics["frames_bad_timestamp"] == 1
+    assert metrics["frames_total"] == 3
+
+
+def test_a_session_from_the_config_writes_a_run_folder_and_continues_it(tmp_path):
+    overrides = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
+    scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")
+    images = [cv2.cvtColor(cv2.imread(str(p)), cv2.COLOR_BGR2RGB) for p in scene.image_paths]
+    for expected_scenes in (1, 2):  # the second session continues the first one's state
+        session = ContinualSLAM.from_config(overrides, output_dir=tmp_path / "run")
+        session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH))
+        for index, image in enumerate(images[:4]):
+            session.step(image, scene.times_s[index], scene.speeds_mps[index])
+        session.close()  # ends the running scene
+        summary = json.loads((tmp_path / "run" / "summary.json").read_text())["scenes"]
+        assert [row["frames_total"] for row in summary] == [4] * expected_scenes
+    assert [row["scene"] for row in summary] == ["00_env0_live_00", "01_env0_live_01"]
