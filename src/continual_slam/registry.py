@@ -95,6 +95,7 @@ DATASETS = Registry(
         "continual_slam.data.toy",
         "continual_slam.data.kitti_odometry",
         "continual_slam.data.folder",
+        "continual_slam.data.video",
         "continual_slam.data.cityscapes",
         "continual_slam.data.robotcar",
         "continual_slam.synthetic.dataset",

@@ -1,0 +1,217 @@
+"""A scene from a video file: anything OpenCV's VideoCapture decodes (mp4, avi, mkv, ...).
+
+The video is decoded once when the scene is built, to count its frames and read their
+timestamps; frames are then decoded again in order as the online loop asks for them (a request
+for an earlier frame reopens the file). Intrinsics come from a YAML file as for `dataset=folder`,
+the speed from a CSV on the video's clock or a constant, the ground truth optionally from a KITTI
+poses file with one pose per video frame.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from continual_slam.data.files import (
+    CorruptImageError,
+    DatasetFormatError,
+    read_number_rows,
+    to_rgb_float,
+)
+from continual_slam.data.folder import read_intrinsics, read_speed_csv
+from continual_slam.data.frame_range import select_frames
+from continual_slam.data.resize import ImageFit
+from continual_slam.data.scene import SceneDataset
+from continual_slam.data.types import Frame
+from continual_slam.registry import DATASETS
+
+log = logging.getLogger(__name__)
+
+TIME_SOURCES = ("container", "fps")
+
+
+@DATASETS.register("video")
+class VideoScene(SceneDataset):
+    """One scene from a video file; items are Frames in the video's order.
+
+    - `path`: the video file. The side files' paths are relative to its folder.
+    - `intrinsics`: a YAML file of fx, fy, cx, cy (pixels at the video's frame size; optional
+      width, height, checked).
+    - `times`: "container" (each frame's position in the file, CAP_PROP_POS_MSEC, rounded to
+      the microsecond) or "fps" (frame i at i / fps; fps=None takes the container's rate).
+    - `speed`: a CSV of "timestamp_s,speed_mps" rows on the video's clock, interpolated to the
+      frames' times; or None with a constant `speed_mps`.
+    - `poses`: optional KITTI poses, one per video frame.
+    - `height` / `width`: the output size (None: the video's); `resize_policy`: "resize" or
+      "crop".
+    - `environment`: the domain label; `scene_name`: None for the file's stem.
+    - `first_frame`, `last_frame` (inclusive), `stride`: the frames used.
+
+    A video that stops decoding part-way ends the scene there (the frames before it are used,
+    and `frames_undecodable` says how many the container announced beyond them).
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        intrinsics: str = "intrinsics.yaml",
+        times: str = "container",
+        fps: float | None = None,
+        speed: str | None = "speed.csv",
+        speed_mps: float | None = None,
+        poses: str | None = None,
+        height: int | None = None,
+        width: int | None = None,
+        resize_policy: str = "resize",
+        environment: str = "own_camera",
+        scene_name: str | None = None,
+        first_frame: int = 0,
+        last_frame: int | None = None,
+        stride: int = 1,
+    ) -> None:
+        if isinstance(path, int) or str(path).isdigit():
+            raise ValueError(
+                f"dataset=video reads video files, got camera index {path}: a live camera is "
+                "read by the live session (`cslam live --camera N`)"
+            )
+        self.path = Path(path).expanduser()
+        if not self.path.is_file():
+            raise DatasetFormatError(f"video file {self.path} not found")
+        if times not in TIME_SOURCES:
+            raise ValueError(f"times must be one of {', '.join(TIME_SOURCES)}, got {times!r}")
+        self.environment = environment
+        self.scene_name = scene_name or self.path.stem
+        all_times_s, self.native_size, container_fps, announced = self._scan()
+        count = len(all_times_s)
+        self.frames_undecodable = max(announced - count, 0)
+        if self.frames_undecodable:
+            log.warning(
+                "%s: the container announces %d frames, %d decode; using those",
+                self.path,
+                announced,
+                count,
+            )
+        if times == "fps":
+            rate = container_fps if fps is None else float(fps)
+            if not rate > 0:
+                raise DatasetFormatError(f"{self.path}: no frame rate in the container; give fps")
+            all_times_s = np.arange(count) / rate
+        steps_s = np.diff(all_times_s)
+        if (steps_s <= 0).any():
+            frame = int(np.flatnonzero(steps_s <= 0)[0]) + 1
+            raise DatasetFormatError(
+                f"{self.path}: frame {frame}'s timestamp {all_times_s[frame]} s is not after frame "
+                f"{frame - 1}'s ({all_times_s[frame - 1]} s); times=fps uses a constant rate"
+            )
+        self.frame_numbers = select_frames(count, first_frame, last_frame, stride)
+        self.times_s = all_times_s[self.frame_numbers]
+        self.speeds_mps, self.speed_source_description = self._speeds(speed, speed_mps)
+        self.ground_truth_T_world_cam = None
+        if poses is not None:
+            poses_path = self._side_file(poses)
+            rows = read_number_rows(poses_path, 12)
+            if len(rows) != count:
+                raise DatasetFormatError(
+                    f"{poses_path} has {len(rows)} poses but {self.path} {count} frames"
+                )
+            T_world_cam = np.tile(np.eye(4), (count, 1, 1))
+            T_world_cam[:, :3, :] = rows.reshape(-1, 3, 4)
+            self.ground_truth_T_world_cam = T_world_cam[self.frame_numbers]
+        K_native, declared_size = read_intrinsics(self._side_file(intrinsics))
+        if declared_size is not None and declared_size != self.native_size:
+            raise DatasetFormatError(
+                f"{self._side_file(intrinsics)} is for {declared_size[1]}x{declared_size[0]} "
+                f"frames, but {self.path} is {self.native_size[1]}x{self.native_size[0]}"
+            )
+        size = (
+            int(height) if height is not None else self.native_size[0],
+            int(width) if width is not None else self.native_size[1],
+        )
+        self.fit = ImageFit(self.native_size, size, resize_policy)
+        self.K = self.fit.intrinsics(torch.as_tensor(K_native)).float()
+        self._capture: cv2.VideoCapture | None = None
+        self._next_frame = 0
+
+    def _side_file(self, name: str) -> Path:
+        path = Path(name).expanduser()
+        return path if path.is_absolute() else self.path.parent / path
+
+    def _open(self) -> cv2.VideoCapture:
+        capture = cv2.VideoCapture(str(self.path))
+        if not capture.isOpened():
+            raise DatasetFormatError(f"OpenCV cannot open the video {self.path}")
+        return capture
+
+    def _scan(self) -> tuple[np.ndarray, tuple[int, int], float, int]:
+        """Decode every frame once: (times_s (N,) from the container, (H, W), the container's
+        frame rate, the frame count it announces)."""
+        capture = self._open()
+        announced = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        container_fps = float(capture.get(cv2.CAP_PROP_FPS) or 0.0)
+        times_s, size = [], None
+        while True:
+            ok, image = capture.read()
+            if not ok:
+                break
+            times_s.append(capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
+            size = size or tuple(image.shape[:2])
+        capture.release()
+        # the container's milliseconds carry floating-point noise (700.0000000000001)
+        times_s = np.round(np.asarray(times_s, dtype=np.float64), 6)
+        if size is None:
+            raise DatasetFormatError(f"{self.path}: no frame decodes (not a video, or empty)")
+        return times_s, size, container_fps, announced
+
+    def _speeds(self, speed: str | None, speed_mps: float | None) -> tuple[np.ndarray, str]:
+        if (speed is None) == (speed_mps is None):
+            raise ValueError(
+                "give speed (a CSV beside the video) or a constant speed_mps, exactly one: "
+                "dataset.speed=null dataset.speed_mps=... uses the constant"
+            )
+        if speed_mps is not None:
+            if not speed_mps >= 0:
+                raise ValueError(f"speed_mps must be non-negative, got {speed_mps}")
+            return np.full(len(self.times_s), float(speed_mps)), f"constant {speed_mps} m/s"
+        path = self._side_file(speed)
+        sample_times_s, sample_speeds_mps = read_speed_csv(path)
+        start_s, end_s = self.times_s[0], self.times_s[-1]
+        if sample_times_s[0] > start_s or sample_times_s[-1] < end_s:
+            raise DatasetFormatError(
+                f"{path} covers {sample_times_s[0]:.6f}-{sample_times_s[-1]:.6f} s, but the "
+                f"frames span {start_s:.6f}-{end_s:.6f} s"
+            )
+        speeds_mps = np.interp(self.times_s, sample_times_s, sample_speeds_mps)
+        return speeds_mps, f"file ({path.name}, interpolated)"
+
+    def __len__(self) -> int:
+        return len(self.frame_numbers)
+
+    def __getitem__(self, index: int) -> Frame:
+        index = self.position(index)
+        wanted = int(self.frame_numbers[index])
+        if self._capture is None or wanted < self._next_frame:
+            if self._capture is not None:
+                self._capture.release()
+            self._capture, self._next_frame = self._open(), 0
+        while self._next_frame < wanted:  # frames left out by the range or stride
+            if not self._capture.grab():
+                raise CorruptImageError(f"{self.path}: frame {self._next_frame} does not decode")
+            self._next_frame += 1
+        ok, image = self._capture.read()
+        self._next_frame += 1
+        if not ok:
+            raise CorruptImageError(f"{self.path}: frame {wanted} does not decode")
+        if tuple(image.shape[:2]) != tuple(self.native_size):
+            raise CorruptImageError(
+                f"{self.path}: frame {wanted} is {image.shape[1]}x{image.shape[0]}, the video's "
+                f"frames are {self.native_size[1]}x{self.native_size[0]}"
+            )
+        return self.make_frame(index, self.fit.image(to_rgb_float(image)))
+
+    def __getstate__(self) -> dict:
+        """Without the open capture (DataLoader workers open their own)."""
+        return {**self.__dict__, "_capture": None, "_next_frame": 0}

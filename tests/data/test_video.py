@@ -1,0 +1,132 @@
+"""dataset=video: a video the test writes from a toy scene, against the same frames as PNGs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from omegaconf import open_dict
+from tests.testing.configs import compose_config
+
+from continual_slam.data.files import CorruptImageError, DatasetFormatError
+from continual_slam.data.toy import ToyScene
+from continual_slam.data.video import VideoScene
+from continual_slam.deploy.adapt import run_adaptation
+
+HEIGHT, WIDTH, FRAMES, FPS = 32, 64, 8, 10.0
+
+
+def _write_scene(folder: Path, fourcc: str = "FFV1", name: str = "drive.mkv") -> Path:
+    """The toy scene as a video (and the side files beside it); returns the video's path."""
+    toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
+    folder.mkdir(parents=True, exist_ok=True)
+    video = folder / name
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*fourcc), FPS, (WIDTH, HEIGHT))
+    assert writer.isOpened(), f"OpenCV cannot write {fourcc}"
+    for index in range(FRAMES):
+        rgb = (toy[index].image.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    writer.release()
+    K = np.asarray(toy.K)
+    (folder / "intrinsics.yaml").write_text(
+        f"fx: {K[0, 0]}\nfy: {K[1, 1]}\ncx: {K[0, 2]}\ncy: {K[1, 2]}\n"
+    )
+    rows = "".join(
+        f"{float(t)!r},{float(v)!r}\n" for t, v in zip(toy.times_s, toy.speeds_mps, strict=True)
+    )
+    (folder / "speed.csv").write_text("timestamp_s,speed_mps\n" + rows)
+    poses = toy.ground_truth_T_world_cam[:, :3, :].reshape(FRAMES, 12)
+    np.savetxt(folder / "poses.txt", poses)
+    return video
+
+
+def _as_png_folder(video: VideoScene, folder: Path) -> Path:
+    """The video's decoded frames as the folder layout, with the video's timestamps."""
+    (folder / "images").mkdir(parents=True)
+    capture = cv2.VideoCapture(str(video.path))
+    for index in range(len(video)):
+        ok, bgr = capture.read()
+        assert ok
+        cv2.imwrite(str(folder / "images" / f"{index:06d}.png"), bgr)
+    for name in ("intrinsics.yaml", "speed.csv", "poses.txt"):
+        (folder / name).write_bytes((video.path.parent / name).read_bytes())
+    (folder / "times.txt").write_text("".join(f"{float(t)!r}\n" for t in video.times_s))
+    return folder
+
+
+def test_frames_times_and_ground_truth_come_from_the_video(tmp_path):
+    video = VideoScene(_write_scene(tmp_path), poses="poses.txt", environment="mine")
+    assert len(video) == FRAMES and video.native_size == (HEIGHT, WIDTH)
+    np.testing.assert_allclose(video.times_s, np.arange(FRAMES) / FPS, atol=1e-9)
+    toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
+    for index in (0, 5, 2):  # an earlier frame after a later one reopens the file
+        frame = video[index]
+        assert frame.index == index and frame.timestamp_s == video.times_s[index]
+        # FFV1 is lossless: the 8-bit frames as written
+        np.testing.assert_allclose(frame.image.numpy(), toy[index].image.numpy(), atol=0.5 / 255)
+    np.testing.assert_allclose(video.speeds_mps, toy.speeds_mps, atol=1e-9)
+    np.testing.assert_allclose(video.ground_truth_T_world_cam, toy.ground_truth_T_world_cam)
+
+
+def test_a_frame_range_with_stride_and_a_lossy_codec(tmp_path):
+    path = _write_scene(tmp_path, fourcc="mp4v", name="drive.mp4")
+    video = VideoScene(path, first_frame=1, last_frame=7, stride=3, height=16, width=32)
+    assert list(video.frame_numbers) == [1, 4, 7] and video[2].image.shape == (3, 16, 32)
+    toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
+    full = VideoScene(path)
+    error = np.abs(full[4].image.numpy() - toy[4].image.numpy()).mean()
+    assert error < 0.05, f"mp4v changed the frame by {error:.3f} on average"
+
+
+def test_bad_videos_get_clear_errors(tmp_path):
+    path = _write_scene(tmp_path)
+    with pytest.raises(ValueError, match="cslam live --camera"):
+        VideoScene(0)
+    with pytest.raises(DatasetFormatError, match="not found"):
+        VideoScene(tmp_path / "missing.mkv")
+    (tmp_path / "noise.mkv").write_bytes(b"not a video at all" * 100)
+    with pytest.raises(DatasetFormatError, match="noise.mkv"):
+        VideoScene(tmp_path / "noise.mkv")
+    with pytest.raises(DatasetFormatError, match="intrinsics"):
+        VideoScene(path, intrinsics="nowhere.yaml")
+    video = VideoScene(path)
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 3])  # truncated after the scan
+    with pytest.raises(CorruptImageError, match="does not decode"):
+        [video[index] for index in range(len(video))]
+
+
+def test_a_truncated_video_uses_the_frames_that_decode(tmp_path):
+    path = _write_scene(tmp_path, fourcc="MJPG", name="drive.avi")
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) * 2 // 3])
+    video = VideoScene(path)
+    assert 0 < len(video) < FRAMES
+    assert len(video) + video.frames_undecodable == FRAMES
+
+
+def test_train_py_on_a_lossless_video_equals_the_folder_loader_on_its_frames(tmp_path):
+    """The video's frames as PNGs through dataset=folder give the same trajectory, bit for
+    bit, and so the same ATE; with a lossy codec only the compression differs."""
+    video_path = _write_scene(tmp_path / "video")
+    folder = _as_png_folder(VideoScene(video_path), tmp_path / "folder")
+    base = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
+    base += ["trainer.enable_progress_bar=false", "dataset.height=32", "dataset.width=64"]
+    runs = {
+        "video": ["dataset=video", f"dataset.path={video_path}", "dataset.poses=poses.txt"],
+        "folder": ["dataset=folder", f"dataset.root={folder}", "dataset.poses=poses.txt"],
+    }
+    results = {}
+    for name, overrides in runs.items():
+        cfg = compose_config("train", base + overrides + ["dataset.scene_name=drive"])
+        with open_dict(cfg):
+            cfg.dataset.environment = "mine"
+        summary = run_adaptation(cfg, tmp_path / f"run_{name}")
+        results[name] = json.loads(summary.read_text())["scenes"][0]
+        assert results[name]["ate_m"] is not None
+    folders = {name: tmp_path / f"run_{name}" / "scenes" / "00_mine_drive" for name in runs}
+    trajectories = {name: (f / "trajectory.txt").read_bytes() for name, f in folders.items()}
+    assert trajectories["video"] == trajectories["folder"]
+    assert results["video"]["ate_m"] == results["folder"]["ate_m"]
