@@ -25,12 +25,14 @@ wanted_stamp="$(cat "${project_files[@]}" | sha256sum | cut -d' ' -f1) $CSLAM_RO
 if [ "$(cat "$stamp_file" 2>/dev/null)" != "$wanted_stamp" ]; then
   echo "[setup] installing continual_slam into $CSLAM_VENV (first run takes a few minutes)"
   "$CSLAM_VENV/bin/python" -m pip install --quiet --upgrade pip
+  # --no-compile: Python compiles the modules a run imports when it first imports them, instead
+  # of pip byte-compiling every file of torch and its dependencies up front.
   # shellcheck disable=SC2086
-  "$CSLAM_VENV/bin/python" -m pip install --quiet $CSLAM_TORCH_SPEC
-  "$CSLAM_VENV/bin/python" -m pip install --quiet -e "$CSLAM_ROOT[dev]"
+  "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile $CSLAM_TORCH_SPEC
+  "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile -e "$CSLAM_ROOT[dev]"
   # The example plugins are installed too, so their tests run with the suite.
   for plugin in "${CSLAM_PLUGINS[@]}"; do
-    "$CSLAM_VENV/bin/python" -m pip install --quiet -e "$plugin"
+    "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile -e "$plugin"
   done
   echo "$wanted_stamp" > "$stamp_file"
 fi
