@@ -10,37 +10,12 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
+from tests.testing.video import FPS, FRAMES, HEIGHT, WIDTH, write_toy_video
 
 from continual_slam.data.files import CorruptImageError, DatasetFormatError
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.video import VideoScene
 from continual_slam.deploy.adapt import run_adaptation
-
-HEIGHT, WIDTH, FRAMES, FPS = 32, 64, 8, 10.0
-
-
-def _write_scene(folder: Path, fourcc: str = "FFV1", name: str = "drive.mkv") -> Path:
-    """The toy scene as a video (and the side files beside it); returns the video's path."""
-    toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
-    folder.mkdir(parents=True, exist_ok=True)
-    video = folder / name
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*fourcc), FPS, (WIDTH, HEIGHT))
-    assert writer.isOpened(), f"OpenCV cannot write {fourcc}"
-    for index in range(FRAMES):
-        rgb = (toy[index].image.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
-        writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    writer.release()
-    K = np.asarray(toy.K)
-    (folder / "intrinsics.yaml").write_text(
-        f"fx: {K[0, 0]}\nfy: {K[1, 1]}\ncx: {K[0, 2]}\ncy: {K[1, 2]}\n"
-    )
-    rows = "".join(
-        f"{float(t)!r},{float(v)!r}\n" for t, v in zip(toy.times_s, toy.speeds_mps, strict=True)
-    )
-    (folder / "speed.csv").write_text("timestamp_s,speed_mps\n" + rows)
-    poses = toy.ground_truth_T_world_cam[:, :3, :].reshape(FRAMES, 12)
-    np.savetxt(folder / "poses.txt", poses)
-    return video
 
 
 def _as_png_folder(video: VideoScene, folder: Path) -> Path:
@@ -58,7 +33,7 @@ def _as_png_folder(video: VideoScene, folder: Path) -> Path:
 
 
 def test_frames_times_and_ground_truth_come_from_the_video(tmp_path):
-    video = VideoScene(_write_scene(tmp_path), poses="poses.txt", environment="mine")
+    video = VideoScene(write_toy_video(tmp_path), poses="poses.txt", environment="mine")
     assert len(video) == FRAMES and video.native_size == (HEIGHT, WIDTH)
     np.testing.assert_allclose(video.times_s, np.arange(FRAMES) / FPS, atol=1e-9)
     toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
@@ -72,7 +47,7 @@ def test_frames_times_and_ground_truth_come_from_the_video(tmp_path):
 
 
 def test_a_frame_range_with_stride_and_a_lossy_codec(tmp_path):
-    path = _write_scene(tmp_path, fourcc="mp4v", name="drive.mp4")
+    path = write_toy_video(tmp_path, fourcc="mp4v", name="drive.mp4")
     video = VideoScene(path, first_frame=1, last_frame=7, stride=3, height=16, width=32)
     assert list(video.frame_numbers) == [1, 4, 7] and video[2].image.shape == (3, 16, 32)
     toy = ToyScene(num_frames=FRAMES, height=HEIGHT, width=WIDTH, seed=0)
@@ -82,7 +57,7 @@ def test_a_frame_range_with_stride_and_a_lossy_codec(tmp_path):
 
 
 def test_bad_videos_get_clear_errors(tmp_path):
-    path = _write_scene(tmp_path)
+    path = write_toy_video(tmp_path)
     with pytest.raises(ValueError, match="cslam live --camera"):
         VideoScene(0)
     with pytest.raises(DatasetFormatError, match="not found"):
@@ -99,7 +74,7 @@ def test_bad_videos_get_clear_errors(tmp_path):
 
 
 def test_a_truncated_video_uses_the_frames_that_decode(tmp_path):
-    path = _write_scene(tmp_path, fourcc="MJPG", name="drive.avi")
+    path = write_toy_video(tmp_path, fourcc="MJPG", name="drive.avi")
     data = path.read_bytes()
     path.write_bytes(data[: len(data) * 2 // 3])
     video = VideoScene(path)
@@ -110,7 +85,7 @@ def test_a_truncated_video_uses_the_frames_that_decode(tmp_path):
 def test_train_py_on_a_lossless_video_equals_the_folder_loader_on_its_frames(tmp_path):
     """The video's frames as PNGs through dataset=folder give the same trajectory, bit for
     bit, and so the same ATE; with a lossy codec only the compression differs."""
-    video_path = _write_scene(tmp_path / "video")
+    video_path = write_toy_video(tmp_path / "video")
     folder = _as_png_folder(VideoScene(video_path), tmp_path / "folder")
     base = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
     base += ["trainer.enable_progress_bar=false", "dataset.height=32", "dataset.width=64"]

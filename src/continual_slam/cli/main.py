@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from continual_slam.cli.eval import add_eval_parser
+from continual_slam.cli.live import add_live_parser
 from continual_slam.cli.results import add_results_parser
 from continual_slam.cli.synth import add_synth_parser
 from continual_slam.registry import REGISTRIES
@@ -44,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_synth_parser(commands)
     add_eval_parser(commands)
     add_results_parser(commands)
+    add_live_parser(commands)
     return parser
 
 

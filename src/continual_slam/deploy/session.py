@@ -19,7 +19,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -73,13 +73,21 @@ class LiveScene:
     """A scene whose frames arrive through `step()`: its name, environment and camera.
 
     K_native: (3, 3) intrinsics of the incoming images; fit: how they reach the networks' size
-    (its native_size is the incoming images' (H, W))."""
+    (its native_size is the incoming images' (H, W)); ground_truth_T_world_cam: optional
+    (N, 4, 4) poses of the frames to come (a recorded video's), for the scene's metrics;
+    times_s: the timestamps handed over so far."""
 
     scene_name: str
     environment: str
     K_native: torch.Tensor
     fit: ImageFit
+    ground_truth_T_world_cam: np.ndarray | None = None
     speed_source_description: str = "step() argument"
+    recorded_times_s: list[float] = field(default_factory=list)
+
+    @property
+    def times_s(self) -> np.ndarray:
+        return np.asarray(self.recorded_times_s, dtype=np.float64)
 
     @property
     def K(self) -> torch.Tensor:
@@ -95,11 +103,13 @@ class LiveScene:
                 f"step() takes (H, W, 3) uint8 RGB images, got {image.dtype} {image.shape}"
             )
         if tuple(image.shape[:2]) != tuple(self.fit.native_size):
+            self.recorded_times_s.append(float(timestamp_s))
             return UnreadableFrame(
                 index,
                 f"image {index} is {image.shape[1]}x{image.shape[0]}, the scene's images are "
                 f"{self.fit.native_size[1]}x{self.fit.native_size[0]}",
             )
+        self.recorded_times_s.append(float(timestamp_s))
         rgb = self.fit.image(image.astype(np.float32) / np.float32(255.0))
         return Frame(
             image=torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).clamp(0, 1),
@@ -217,6 +227,7 @@ class ContinualSLAM:
         native_size: tuple[int, int] | None = None,
         name: str | None = None,
         fit: str = "resize",
+        ground_truth_T_world_cam: np.ndarray | None = None,
         max_frames: int = 10**9,
     ) -> None:
         """Begin a scene of `environment` (the replay buffer's label).
@@ -224,7 +235,8 @@ class ContinualSLAM:
         intrinsics: (3, 3) in pixels of the incoming images, which are `native_size` (H, W;
         default: image_size); image_size: (H, W) the networks see, reached by `fit` ("resize"
         or "crop", as the datasets' loaders); name: the scene's (default `live_NN`);
-        max_frames: the most frames the scene may take."""
+        ground_truth_T_world_cam: (N, 4, 4) poses of the frames to come, when known (a
+        recorded video's), for the scene's metrics; max_frames: the most frames it may take."""
         if self._scene is not None:
             raise RuntimeError(f"scene {self._scene.scene_name!r} is still running: end_scene()")
         index = len(self.progress.completed_scenes)
@@ -234,6 +246,7 @@ class ContinualSLAM:
             environment=str(environment),
             K_native=torch.as_tensor(np.asarray(intrinsics, dtype=np.float64)),
             fit=ImageFit(tuple(native_size or size), size, fit),
+            ground_truth_T_world_cam=ground_truth_T_world_cam,
         )
         info = SceneInfo(
             name=self._scene.scene_name, environment=self._scene.environment, index=index

@@ -1,0 +1,145 @@
+"""Feeding a live session from a video file or a camera, with a running status (`cslam live`).
+
+`video_frames` and `camera_frames` yield (RGB uint8 image, timestamp_s) pairs; `run_live` hands
+them to a `ContinualSLAM` session as one scene and reports a `LiveStatus` after every step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from continual_slam.data.files import DatasetFormatError
+from continual_slam.data.folder import read_intrinsics, read_speed_csv
+from continual_slam.deploy.session import ContinualSLAM, StepResult
+
+
+@dataclass
+class LiveStatus:
+    """The scene so far: frames handed over, used, skipped and adapted on; the rate of the last
+    ten steps (frames per second) and the last step's latency (s)."""
+
+    frames: int = 0
+    used: int = 0
+    skipped: int = 0
+    adapted: int = 0
+    frames_per_second: float = 0.0
+    latency_s: float = 0.0
+
+    def line(self) -> str:
+        return (
+            f"{self.frames} frames ({self.frames_per_second:.2f}/s, pose latency "
+            f"{self.latency_s * 1000:.0f} ms): {self.used} used, {self.skipped} skipped, "
+            f"{self.adapted} adapted"
+        )
+
+
+def video_frames(path: Path) -> Iterator[tuple[np.ndarray, float]]:
+    """The frames of a video file in order with their positions in it (s, rounded to the
+    microsecond, as `dataset=video`)."""
+    capture = cv2.VideoCapture(str(path))
+    if not capture.isOpened():
+        raise DatasetFormatError(f"OpenCV cannot open the video {path}")
+    try:
+        while True:
+            ok, bgr = capture.read()
+            if not ok:
+                return
+            timestamp_s = round(capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, 6)
+            yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), timestamp_s
+    finally:
+        capture.release()
+
+
+def camera_frames(index: int, timeout_s: float = 10.0) -> Iterator[tuple[np.ndarray, float]]:
+    """Frames of camera `index` as they arrive, stamped with the monotonic clock (s); a camera
+    that cannot be opened, or delivers no frame within `timeout_s`, is an error naming it."""
+    capture = cv2.VideoCapture(int(index))
+    if not capture.isOpened():
+        raise OSError(f"camera {index} cannot be opened")
+    try:
+        last_frame = time.monotonic()
+        while True:
+            ok, bgr = capture.read()
+            now = time.monotonic()
+            if not ok:
+                if now - last_frame > timeout_s:
+                    raise TimeoutError(f"camera {index} delivered no frame within {timeout_s} s")
+                time.sleep(0.01)
+                continue
+            last_frame = now
+            yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), now
+    finally:
+        capture.release()
+
+
+def speed_reader(csv_path: Path | None, speed_mps: float | None) -> Callable[[float], float | None]:
+    """The speed at a timestamp: interpolated from a CSV of timestamp_s,speed_mps rows on the
+    frames' clock (None outside it: no reading), a constant, or None (no reading at all)."""
+    if csv_path is None:
+        return lambda timestamp_s: speed_mps
+    times_s, speeds_mps = read_speed_csv(Path(csv_path))
+
+    def speed_at(timestamp_s: float) -> float | None:
+        if not times_s[0] <= timestamp_s <= times_s[-1]:
+            return None
+        return float(np.interp(timestamp_s, times_s, speeds_mps))
+
+    return speed_at
+
+
+def run_live(
+    session: ContinualSLAM,
+    frames: Iterable[tuple[np.ndarray, float]],
+    intrinsics_path: Path,
+    image_size: tuple[int, int],
+    speed_at: Callable[[float], float | None],
+    environment: str = "own_camera",
+    name: str | None = None,
+    ground_truth_T_world_cam: np.ndarray | None = None,
+    on_step: Callable[[StepResult, LiveStatus], None] | None = None,
+) -> dict:
+    """One scene of `frames` through the session (ended on Ctrl-C too, saving it); returns the
+    scene's metrics. The intrinsics file (as dataset=folder's) is for the frames' size."""
+    K_native, declared_size = read_intrinsics(Path(intrinsics_path))
+    status, step_times = LiveStatus(), []
+    started = False
+    try:
+        for image, timestamp_s in frames:
+            if not started:
+                native_size = tuple(image.shape[:2])
+                if declared_size is not None and declared_size != native_size:
+                    raise DatasetFormatError(
+                        f"{intrinsics_path} is for {declared_size[1]}x{declared_size[0]} frames, "
+                        f"the source delivers {native_size[1]}x{native_size[0]}"
+                    )
+                session.start_scene(
+                    environment,
+                    K_native,
+                    image_size,
+                    native_size=native_size,
+                    name=name,
+                    ground_truth_T_world_cam=ground_truth_T_world_cam,
+                )
+                started = True
+            result = session.step(image, timestamp_s, speed_at(timestamp_s))
+            step_times = [*step_times[-9:], time.perf_counter()]
+            status.frames += 1
+            status.used += result.used
+            status.skipped += not result.used
+            status.adapted += result.adapted
+            status.latency_s = result.seconds
+            if len(step_times) > 1:
+                status.frames_per_second = (len(step_times) - 1) / (step_times[-1] - step_times[0])
+            if on_step is not None:
+                on_step(result, status)
+    except KeyboardInterrupt:
+        pass  # the scene so far is written below
+    if not started:
+        raise DatasetFormatError("the source delivered no frame")
+    return session.end_scene()
