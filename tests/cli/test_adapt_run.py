@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -93,6 +94,25 @@ def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
     run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,)), tmp_path)
     with pytest.raises(ValueError, match="use a new run folder"):
         run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(5,)), tmp_path)
+
+
+def test_the_summarys_wall_time_counts_the_preparation_in(tmp_path: Path, monkeypatch):
+    """summary.json's wall_seconds is the whole call's, pre-training (built with the
+    deployment) included, not only the scenes'."""
+    import continual_slam.deploy.adapt as adapt
+
+    prepare = adapt.deployment_from_config
+
+    def slow_preparation(cfg, output_dir):
+        time.sleep(1.0)
+        return prepare(cfg, output_dir)
+
+    monkeypatch.setattr(adapt, "deployment_from_config", slow_preparation)
+    summary = json.loads(
+        run_adaptation(_config(TWO_SCENES + ["strategy=expert"]), tmp_path).read_text()
+    )
+    scenes_s = sum(row["wall_seconds"] for row in summary["scenes"])
+    assert summary["wall_seconds"] >= scenes_s + 1.0
 
 
 @pytest.mark.parametrize(

@@ -9,6 +9,7 @@ scene, resumable); `init_state=PATH` starts from another run's state folder inst
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -53,6 +54,7 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
 def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None) -> Path:
     """Deploy over `cfg.stream.scenes`; returns the path of summary.json (see `run_stream`;
     its wall time includes the pre-training, a resumed run counts only its last call)."""
+    started_at = time.perf_counter()
     deployment = deployment_from_config(cfg, output_dir)
     init_state = cfg.get("init_state")
     return run_stream(
@@ -61,6 +63,7 @@ def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None
         output_dir,
         command=command,
         init_state=Path(str(init_state)) if init_state else None,
+        started_at=started_at,
     )
 
 

@@ -109,14 +109,16 @@ def run_stream(
     output_dir: Path,
     command: str | None = None,
     init_state: Path | None = None,
+    started_at: float | None = None,
 ) -> Path:
     """Deploy over `scenes` (each with scene_name, environment, len and frames by index, and
     optionally ground_truth_T_world_cam and times_s); returns the path of summary.json.
 
     A run folder with saved state resumes it; otherwise `init_state` (another run's state
     folder) replaces the strategy's state, and the starting state is saved. `command` is
-    recorded in summary.json with the wall time of this call."""
-    call_started = time.perf_counter()
+    recorded in summary.json with the wall time since `started_at` (a time.perf_counter()
+    reading; default: this call's start, so a caller counts its own preparation in)."""
+    call_started = time.perf_counter() if started_at is None else started_at
     output_dir = Path(output_dir)
     strategy, options = deployment.strategy, deployment.options
     if options.mmap_threshold_bytes is not None:
