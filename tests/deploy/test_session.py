@@ -105,8 +105,14 @@ def test_frames_fed_through_step_give_the_batch_jobs_files(tmp_path, strategy_cl
             result = session.step(rgb, scene.times_s[index], scene.speeds_mps[index])
             assert result.frame_index == index and result.used
             assert result.T_world_cam.shape == (4, 4)
+            assert not result.loop_closed  # odometry only
             if not options.asynchronous.enabled:  # behind the camera, updates come later
                 assert result.adapted == (index >= 2)  # a triplet from the third frame on
+                if result.adapted:  # the depth of the triplet's target, frame t-1
+                    assert result.depth_frame_index == index - 1
+                    assert result.depth_m.shape == (HEIGHT, WIDTH) and (result.depth_m > 0).all()
+                else:
+                    assert result.depth_m is None
         session.end_scene()
     session.close()
 

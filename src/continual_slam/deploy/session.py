@@ -53,9 +53,13 @@ class StepResult:
       (`min_distance`, `bad_timestamp`, `bad_image`, `unreadable`).
     - `adapted`: whether the networks were updated on the triplet ending at this frame.
     - `T_world_cam`: (4, 4) the camera pose in the scene's world frame (the first used frame's
-      camera; KITTI convention), None for a skipped frame.
-    - `T_prev_cur`: (4, 4) the motion from the previous used frame, None for a skipped frame
-      and for the scene's first used one.
+      camera; KITTI convention) as the SLAM backend estimates it now, None for a skipped frame.
+    - `T_prev_cur`: (4, 4) the odometry's motion from the previous used frame, None for a
+      skipped frame and for the scene's first used one.
+    - `depth_m`: (H, W) depth in metres at the networks' resolution, of frame
+      `depth_frame_index`: the target of the last triplet adapted on (the previous used frame
+      of an adapted step); None before the first update.
+    - `loop_closed`: whether the SLAM backend accepted a loop closure at this step.
     - `seconds`: wall time of the step.
     """
 
@@ -65,6 +69,9 @@ class StepResult:
     adapted: bool
     T_world_cam: np.ndarray | None
     T_prev_cur: np.ndarray | None
+    depth_m: np.ndarray | None
+    depth_frame_index: int | None
+    loop_closed: bool
     seconds: float
 
 
@@ -177,6 +184,7 @@ class ContinualSLAM:
         self._error: BaseException | None = None
         self._wall_s = 0.0
         self._frame_count = 0
+        self._loops = 0
 
     @classmethod
     def from_config(
@@ -254,6 +262,7 @@ class ContinualSLAM:
         self._module = scene_module(self.deployment, info, logger_step=self.progress.logger_step)
         self._frames = _HandedOverFrames(max_frames)
         self._frame_count = 0
+        self._loops = 0
         self._error = None
         done = _FrameDone(self._events)
         make = self.deployment.trainer or cpu_trainer(
@@ -299,13 +308,17 @@ class ContinualSLAM:
         self._frame_count += 1
         self._frames.inbox.put(frame)
         self._wait_for("frame")
-        record = self._module.frame_records[-1]
+        module = self._module
+        record = module.frame_records[-1]
         T_world_cam = T_prev_cur = None
         if record.used:
-            _, poses = self._module.slam.odometry_trajectory()
-            T_world_cam = poses[-1]
-            if len(poses) > 1:
-                T_prev_cur = np.linalg.inv(poses[-2]) @ poses[-1]
+            T_world_cam = module.slam.trajectory()[1][-1]
+            _, odometry = module.slam.odometry_trajectory()
+            if len(odometry) > 1:
+                T_prev_cur = np.linalg.inv(odometry[-2]) @ odometry[-1]
+        loops = int(module.slam.summary().get("loops_accepted", 0))
+        loop_closed, self._loops = loops > self._loops, loops
+        depth_frame_index, depth = module.last_depth or (None, None)
         return StepResult(
             frame_index=frame.index,
             used=record.used,
@@ -313,6 +326,9 @@ class ContinualSLAM:
             adapted=bool(record.losses),
             T_world_cam=T_world_cam,
             T_prev_cur=T_prev_cur,
+            depth_m=None if depth is None else depth.numpy(),
+            depth_frame_index=depth_frame_index,
+            loop_closed=loop_closed,
             seconds=time.perf_counter() - started,
         )
 

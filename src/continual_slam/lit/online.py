@@ -44,13 +44,15 @@ class FrameUpdate:
     T_prev_cur: the odometry learner's last-pass (4, 4) pose, None when it did not adapt or that
     pass faulted; metrics: per-learner scalars for the loggers; losses: first / last cycle loss
     per updating learner; median_depth_m: of the odometry learner's last-pass depth of the online
-    triplet's target (t-1), None when it did not adapt.
+    triplet's target (t-1), None when it did not adapt; depth: that depth map, (frame index of
+    t-1, (H, W) metres), or None.
     """
 
     T_prev_cur: np.ndarray | None
     metrics: dict[str, float]
     losses: dict[str, CycleLosses]
     median_depth_m: float | None
+    depth: tuple[int, torch.Tensor] | None = None
 
     def fill(self, record: FrameRecord) -> None:
         record.losses = self.losses
@@ -189,6 +191,9 @@ class OnlineAdaptationModule(L.LightningModule):
         self.pose_latencies_s: list[float] = []
         self.frames_adapted_behind = 0
         self.seconds_waiting_for_updates = 0.0
+        # (frame index, (H, W) metres): the odometry learner's last depth map, of the last
+        # adapted triplet's target frame (t-1); what a live session shows
+        self.last_depth: tuple[int, torch.Tensor] | None = None
 
     @property
     def frames_skipped(self) -> int:
@@ -309,6 +314,7 @@ class OnlineAdaptationModule(L.LightningModule):
         update = self._update_learners(online, frames, lightning_hooks=True)
         self.strategy.after_frame(online)
         update.fill(record)
+        self.last_depth = update.depth or self.last_depth
         T_prev_cur = update.T_prev_cur
         if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
             T_prev_cur = self._predict_pose(online.target, online.later)
@@ -323,6 +329,7 @@ class OnlineAdaptationModule(L.LightningModule):
         optimizers = self._optimizers_by_learner() if lightning_hooks else {}
         T_prev_cur: np.ndarray | None = None
         median_depth_m: float | None = None
+        depth: tuple[int, torch.Tensor] | None = None
         metrics: dict[str, float] = {}
         first_losses: dict[str, torch.Tensor] = {}
         losses: dict[str, CycleLosses] = {}
@@ -364,6 +371,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 if not np.isfinite(T_prev_cur).all():  # the last pass was a skipped fault
                     T_prev_cur = None
                 median_depth_m = _median(prediction.depth.depth[0])
+                depth = (int(frames[1]), prediction.depth.depth[0, 0].detach().cpu().clone())
             losses[learner.name] = CycleLosses(
                 float(first_losses[learner.name]), float(loss.detach())
             )
@@ -371,7 +379,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 prediction.terms.photometric.detach()
             )
             metrics[f"adapt/{learner.name}/batch_size"] = float(batch.batch_size)
-        return FrameUpdate(T_prev_cur, metrics, losses, median_depth_m)
+        return FrameUpdate(T_prev_cur, metrics, losses, median_depth_m, depth)
 
     # --- asynchronous mode ---------------------------------------------------------------------
 
@@ -422,6 +430,7 @@ class OnlineAdaptationModule(L.LightningModule):
         while self._worker_updates:
             step, record, update = self._worker_updates.popleft()
             update.fill(record)
+            self.last_depth = update.depth or self.last_depth
             metrics = {**update.metrics, **_learning_metrics(record)}
             for logger in self.loggers:
                 logger.log_metrics(metrics, step=step)
