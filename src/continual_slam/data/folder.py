@@ -105,6 +105,27 @@ def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0], table[:, 1]
 
 
+def speeds_at(
+    times_s: np.ndarray, path: Path | None, speed_mps: float | None, what: str
+) -> tuple[np.ndarray, str]:
+    """(N,) speed in m/s at `times_s` and where it comes from: interpolated linearly from the
+    speed CSV at `path` (which must cover them; `what` names them in the error), or the
+    constant `speed_mps` when path is None."""
+    if path is None:
+        if not speed_mps >= 0:
+            raise ValueError(f"speed_mps must be non-negative, got {speed_mps}")
+        return np.full(len(times_s), float(speed_mps)), f"constant {float(speed_mps)} m/s"
+    sample_times_s, sample_speeds_mps = read_speed_csv(path)
+    start_s, end_s = times_s[0], times_s[-1]
+    if sample_times_s[0] > start_s or sample_times_s[-1] < end_s:
+        raise DatasetFormatError(
+            f"{path} covers {sample_times_s[0]:.6f}-{sample_times_s[-1]:.6f} s, but the "
+            f"{what} span {start_s:.6f}-{end_s:.6f} s"
+        )
+    speeds_mps = np.interp(times_s, sample_times_s, sample_speeds_mps)
+    return speeds_mps, f"file ({path.name}, interpolated)"
+
+
 def _exactly_one(file_key: str, file: str | None, constant_key: str, constant) -> None:
     """A value comes from a file or from a constant, never both or neither."""
     if file is None and constant is None:
@@ -215,21 +236,8 @@ class FolderScene(SceneDataset):
     def _speeds(self, speed: str | None, speed_mps: float | None) -> tuple[np.ndarray, str]:
         """(N,) speed in m/s at the used images' times, and where it comes from."""
         _exactly_one("speed", speed, "speed_mps", speed_mps)
-        if speed_mps is not None:
-            if not speed_mps >= 0:
-                raise ValueError(f"speed_mps must be non-negative, got {speed_mps}")
-            speeds_mps = np.full(len(self.times_s), float(speed_mps))
-            return speeds_mps, f"constant {float(speed_mps)} m/s"
-        path = self.root / speed
-        sample_times_s, sample_speeds_mps = read_speed_csv(path)
-        start_s, end_s = self.times_s[0], self.times_s[-1]
-        if sample_times_s[0] > start_s or sample_times_s[-1] < end_s:
-            raise DatasetFormatError(
-                f"{path} covers {sample_times_s[0]:.6f}-{sample_times_s[-1]:.6f} s, but the "
-                f"images span {start_s:.6f}-{end_s:.6f} s"
-            )
-        speeds_mps = np.interp(self.times_s, sample_times_s, sample_speeds_mps)
-        return speeds_mps, f"file ({path.name}, interpolated)"
+        path = None if speed is None else self.root / speed
+        return speeds_at(self.times_s, path, speed_mps, "images")
 
     def __len__(self) -> int:
         return len(self.image_paths)

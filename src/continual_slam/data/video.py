@@ -22,7 +22,7 @@ from continual_slam.data.files import (
     read_number_rows,
     to_rgb_float,
 )
-from continual_slam.data.folder import read_intrinsics, read_speed_csv
+from continual_slam.data.folder import read_intrinsics, speeds_at
 from continual_slam.data.frame_range import select_frames
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.scene import SceneDataset
@@ -172,20 +172,8 @@ class VideoScene(SceneDataset):
                 "give speed (a CSV beside the video) or a constant speed_mps, exactly one: "
                 "dataset.speed=null dataset.speed_mps=... uses the constant"
             )
-        if speed_mps is not None:
-            if not speed_mps >= 0:
-                raise ValueError(f"speed_mps must be non-negative, got {speed_mps}")
-            return np.full(len(self.times_s), float(speed_mps)), f"constant {speed_mps} m/s"
-        path = self._side_file(speed)
-        sample_times_s, sample_speeds_mps = read_speed_csv(path)
-        start_s, end_s = self.times_s[0], self.times_s[-1]
-        if sample_times_s[0] > start_s or sample_times_s[-1] < end_s:
-            raise DatasetFormatError(
-                f"{path} covers {sample_times_s[0]:.6f}-{sample_times_s[-1]:.6f} s, but the "
-                f"frames span {start_s:.6f}-{end_s:.6f} s"
-            )
-        speeds_mps = np.interp(self.times_s, sample_times_s, sample_speeds_mps)
-        return speeds_mps, f"file ({path.name}, interpolated)"
+        path = None if speed is None else self._side_file(speed)
+        return speeds_at(self.times_s, path, speed_mps, "frames")
 
     def __len__(self) -> int:
         return len(self.frame_numbers)
