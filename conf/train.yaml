@@ -24,6 +24,11 @@ init_state: null            # start from another run's state/ folder instead of 
 # adaptation.min_distance_m, adaptation.fast_path, adaptation.automask (off; the authors: on),
 # adaptation.checkpoint_every_frames, adaptation.asynchronous.enabled=true, adaptation.optimizer.lr.
 
+outputs:
+  video: false              # per scene overlay.mp4: input, depth and the path so far, one video
+                            # frame per used frame (its frames are files until the scene ends,
+                            # so a killed run keeps them; continual_slam.evaluation.overlay)
+
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never
   steps: 800                # optimiser steps (batches) of self-supervised pre-training (the

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import pytest
 from tests.testing.configs import compose_config
 from tests.testing.video import write_toy_video
@@ -26,7 +27,7 @@ def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
             "--height", "32", "--width", "64",
             "--environment", "mine", "--name", "drive",
             "--out", str(tmp_path / "live"),
-            *OVERRIDES,
+            *OVERRIDES, "outputs.video=true",
         ]
     )  # fmt: skip
     assert status == 0
@@ -56,6 +57,8 @@ def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
     batch_metrics = json.loads((tmp_path / "batch" / scene / "metrics.json").read_text())
     for key in ("ate_m", "rpe_trans_m", "path_length_ratio", "frames_used"):
         assert live_metrics[key] == batch_metrics[key], key
+    overlay = cv2.VideoCapture(str(tmp_path / "live" / scene / "overlay.mp4"))
+    assert int(overlay.get(cv2.CAP_PROP_FRAME_COUNT)) == live_metrics["frames_used"]
 
 
 def test_cslam_live_reports_a_source_it_cannot_open(tmp_path, capsys):

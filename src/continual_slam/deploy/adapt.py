@@ -101,6 +101,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
         loggers=loggers,
         trainer=make_trainer,
         start_step=start_step,
+        overlay_video=bool(cfg.outputs.video),
     )
 
 

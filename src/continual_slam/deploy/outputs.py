@@ -1,6 +1,7 @@
 """What a deployment writes: per scene `scenes/NN_<environment>_<scene>/` (trajectory.txt in
 KITTI format, frame_indices.txt, metrics.json, trajectory.png, ground_truth.txt where the scene
-has ground truth, the per-frame frames.csv and diagnostics.png, the SLAM backend's outputs) and
+has ground truth, the per-frame frames.csv and diagnostics.png, the SLAM backend's outputs,
+overlay.mp4 with outputs.video) and
 per run summary.json, summary.png and the printed table; the scene scalars, the frames table and
 the figures also reach the loggers (W&B, CSV)."""
 
@@ -19,6 +20,7 @@ from continual_slam.evaluation.frame_diagnostics import (
     with_ground_truth_steps,
     write_frames_csv,
 )
+from continual_slam.evaluation.overlay import write_overlay_video
 from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.run_summary import format_summary_table, plot_run_summary
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
@@ -49,6 +51,7 @@ class RunWriter:
             )
         columns, rows = write_frame_diagnostics(folder, module, scene)
         log_frame_diagnostics(self.loggers, folder, columns, rows, step)
+        write_overlay_video(folder)  # when the scene recorded its frames
         self.summary.append({"scene": folder_name, **metrics})
         return metrics
 

@@ -34,6 +34,7 @@ from continual_slam.deploy.stream import (
     Deployment,
     cpu_trainer,
     fit_scene,
+    overlay_callbacks,
     scene_folder_name,
     scene_module,
 )
@@ -264,15 +265,17 @@ class ContinualSLAM:
         self._frame_count = 0
         self._loops = 0
         self._error = None
-        done = _FrameDone(self._events)
+        callbacks = [  # the overlay frame is written before step() returns
+            *overlay_callbacks(
+                self.deployment,
+                self.output_dir / "scenes" / scene_folder_name(index, self._scene),
+                self._scene,
+            ),
+            _FrameDone(self._events),
+        ]
         make = self.deployment.trainer or cpu_trainer(
             self.output_dir, self.deployment.loggers, progress_bar=False
         )
-
-        def make_trainer(label: str):
-            trainer = make(label)
-            trainer.callbacks.append(done)
-            return trainer
 
         deployment = Deployment(
             self.deployment.strategy,
@@ -281,13 +284,15 @@ class ContinualSLAM:
             self.deployment.options,
             seed=self.deployment.seed,
             loggers=self.deployment.loggers,
-            trainer=make_trainer,
+            trainer=make,
         )
         module, frames, label = self._module, self._frames, scene_folder_name(index, self._scene)
 
         def run() -> None:
             try:
-                self._wall_s = fit_scene(deployment, module, frames, label, num_workers=0)
+                self._wall_s = fit_scene(
+                    deployment, module, frames, label, num_workers=0, callbacks=callbacks
+                )
             except BaseException as error:  # handed to the caller of step() / end_scene()
                 self._error = error
             finally:

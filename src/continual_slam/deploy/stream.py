@@ -20,12 +20,14 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import lightning as L
+from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.loggers import Logger
 from torch.utils.data import DataLoader, IterableDataset
 
 from continual_slam.allocator import fix_mmap_threshold, release_free_heap
 from continual_slam.deploy.console import SceneProgressBar
 from continual_slam.deploy.outputs import RunWriter
+from continual_slam.deploy.overlay_recorder import OverlayRecorder
 from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.lit.options import AdaptationOptions
@@ -62,6 +64,8 @@ class Deployment:
     - `loggers`: Lightning loggers (W&B, CSV).
     - `trainer`: a TrainerFactory (None: one CPU process, `cpu_trainer`).
     - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
+    - `overlay_video`: write each scene's overlay.mp4 (input, depth, path so far;
+      `continual_slam.evaluation.overlay`).
     """
 
     strategy: ContinualStrategy
@@ -72,6 +76,7 @@ class Deployment:
     loggers: list[Logger] = field(default_factory=list)
     trainer: TrainerFactory | None = None
     start_step: int = 0
+    overlay_video: bool = False
 
 
 def cpu_trainer(
@@ -96,6 +101,13 @@ def cpu_trainer(
         )
 
     return make
+
+
+def overlay_callbacks(deployment: Deployment, scene_folder: Path, scene) -> list[Callback]:
+    """The OverlayRecorder of a scene when the deployment writes overlay videos, else none."""
+    if not deployment.overlay_video:
+        return []
+    return [OverlayRecorder(scene_folder, getattr(scene, "ground_truth_T_world_cam", None))]
 
 
 def scene_folder_name(index: int, scene) -> str:
@@ -176,6 +188,7 @@ def run_stream(
             logger_step=progress.logger_step,
             resume=resume,
             on_checkpoint=save_checkpoint if options.checkpoint_every_frames else None,
+            callbacks=overlay_callbacks(deployment, output_dir / "scenes" / folder_name, scene),
         )
         step = progress.logger_step + module.frames_total
         writer.write_scene(folder_name, module, scene, wall_s, step)
@@ -202,12 +215,14 @@ def adapt_scene(
     resume: dict | None = None,
     on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
     fast_path: FastPathOptions | None = None,
+    callbacks: list[Callback] | None = None,
 ) -> tuple[OnlineAdaptationModule, float]:
     """Adapt on one scene (the stream's `index`-th) under a Lightning Trainer, writing nothing;
     returns the finished module (trajectory, records, counts) and the wall time of the fit.
 
     resume: a module's scene_checkpoint() to continue from (the strategy's state loaded);
-    fast_path: single reuses instead of the options' (the benchmarks' ladder)."""
+    fast_path: single reuses instead of the options' (the benchmarks' ladder); callbacks: added
+    to the scene's Trainer."""
     info = SceneInfo(name=str(scene.scene_name), environment=str(scene.environment), index=index)
     module = scene_module(
         deployment,
@@ -219,7 +234,8 @@ def adapt_scene(
     )
     first_index = 0 if resume is None else int(resume["next_frame"])
     frames = SceneFrames(scene, first_index)
-    wall_s = fit_scene(deployment, module, frames, label or scene_folder_name(index, scene))
+    label = label or scene_folder_name(index, scene)
+    wall_s = fit_scene(deployment, module, frames, label, callbacks=callbacks)
     return module, wall_s
 
 
@@ -253,11 +269,14 @@ def fit_scene(
     frames: IterableDataset,
     label: str,
     num_workers: int | None = None,
+    callbacks: list[Callback] | None = None,
 ) -> float:
     """Run `module` over `frames` (an iterable of Frame, with a length) under the deployment's
-    Trainer; returns the wall time. num_workers: DataLoader workers (None: the options')."""
+    Trainer, with `callbacks` added; returns the wall time. num_workers: DataLoader workers
+    (None: the options')."""
     make_trainer = deployment.trainer or cpu_trainer(None, deployment.loggers)
     trainer = make_trainer(label)
+    trainer.callbacks.extend(callbacks or [])
     workers = deployment.options.num_workers if num_workers is None else num_workers
     loader = DataLoader(frames, batch_size=None, num_workers=workers)
     started = time.perf_counter()
