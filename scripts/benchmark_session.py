@@ -1,0 +1,152 @@
+"""The live session's per-step overhead over the batch job's step, on the same toy frames.
+
+    python scripts/benchmark_session.py --strategy dual --height 96 --width 320 --cycles 5 \
+        --frames 8 --warmup 2 --repeats 2 [--json]
+
+The batch job's time per adapted frame is the interval between the ends of consecutive
+training steps inside its Trainer (the step, Lightning's work around it and reading the next
+frame); the session's is the wall time of `ContinualSLAM.step()` on the same frame handed over
+as uint8 RGB (conversion, hand-over to the worker thread, the same loop, the result). Both start
+from the same seeded weights; the runs alternate (batch, session, batch, ...) in this process,
+so a change of the machine's load hits both alike. Prints the medians over the timed adapted
+frames, their ratio and the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+
+from continual_slam.buffers import UnboundedBuffer
+from continual_slam.data.toy import ToyScene
+from continual_slam.deploy.session import ContinualSLAM
+from continual_slam.deploy.stream import Deployment, adapt_scene
+from continual_slam.lit.options import AdaptationOptions
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.registry import STRATEGIES
+from continual_slam.slam import OdometryBackend
+
+
+def _deployment(args: argparse.Namespace, trainer=None) -> Deployment:
+    L.seed_everything(0, workers=True, verbose=False)
+    cls = STRATEGIES.get(args.strategy)
+    strategy = cls(
+        depth_net=DepthNet(),
+        pose_net=PoseNet(),
+        optimizer=functools.partial(torch.optim.Adam, lr=1e-4, foreach=True),
+        buffer=UnboundedBuffer(seed=0) if cls.uses_replay else None,
+    )
+    return Deployment(
+        strategy,
+        SelfSupervisedLoss(automask=False),
+        OdometryBackend(),
+        AdaptationOptions(update_cycles=args.cycles),
+        trainer=trainer,
+    )
+
+
+class FrameIntervals(L.Callback):
+    """Seconds from the end of one training step to the end of the next, for adapted frames."""
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+        self._last_end: float | None = None
+
+    def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
+        now = time.perf_counter()
+        adapted = bool(module.frame_records[-1].losses)
+        if adapted and self._last_end is not None:
+            self.seconds.append(now - self._last_end)
+        self._last_end = now
+
+
+def _batch_seconds(args: argparse.Namespace, scene: ToyScene) -> list[float]:
+    timer = FrameIntervals()
+
+    def make_trainer(label: str) -> L.Trainer:
+        return L.Trainer(
+            accelerator="cpu",
+            max_epochs=1,
+            logger=False,
+            callbacks=[timer],
+            enable_checkpointing=False,
+            enable_progress_bar=False,
+            enable_model_summary=False,
+        )
+
+    adapt_scene(_deployment(args, make_trainer), scene)
+    return timer.seconds[args.warmup :]
+
+
+def _session_seconds(args: argparse.Namespace, scene: ToyScene, run_dir: Path) -> list[float]:
+    session = ContinualSLAM(_deployment(args), run_dir)
+    session.start_scene(scene.environment, np.asarray(scene.K), (args.height, args.width))
+    seconds = []
+    for index in range(len(scene)):
+        frame = scene[index]
+        image = (frame.image.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        result = session.step(image, frame.timestamp_s, frame.speed_mps)
+        if result.adapted:
+            seconds.append(result.seconds)
+    session.close()
+    return seconds[args.warmup :]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--strategy", default="dual")
+    parser.add_argument("--height", type=int, default=96)
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--cycles", type=int, default=5)
+    parser.add_argument("--frames", type=int, default=8, help="timed adapted frames per run")
+    parser.add_argument("--warmup", type=int, default=2, help="adapted frames not timed")
+    parser.add_argument("--repeats", type=int, default=2, help="alternating runs of each")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    # the batch path reads the toy frames as floats, the session gets them as 8-bit RGB: the
+    # same work per step (this compares times, not results; tests/deploy/test_session.py does)
+    scene = ToyScene(
+        num_frames=2 + args.warmup + args.frames, height=args.height, width=args.width, seed=0
+    )
+    batch, session = [], []
+    with tempfile.TemporaryDirectory(prefix="cslam-session-bench-") as tmp:
+        for repeat in range(args.repeats):
+            batch += _batch_seconds(args, scene)
+            session += _session_seconds(args, scene, Path(tmp) / f"run_{repeat}")
+    report = {
+        "strategy": args.strategy,
+        "height": args.height,
+        "width": args.width,
+        "cycles": args.cycles,
+        "timed_frames": len(batch),
+        "threads": torch.get_num_threads(),
+        "batch_seconds_per_frame": statistics.median(batch),
+        "session_seconds_per_frame": statistics.median(session),
+        "overhead": statistics.median(session) / statistics.median(batch) - 1,
+        "load_average": os.getloadavg(),
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return
+    print(
+        f"{args.strategy} {args.height}x{args.width} c={args.cycles}: batch "
+        f"{report['batch_seconds_per_frame']:.3f} s/frame, session "
+        f"{report['session_seconds_per_frame']:.3f} s/frame, overhead "
+        f"{100 * report['overhead']:+.1f} % over {len(batch)} frames each "
+        f"(load {report['load_average'][0]:.2f})"
+    )
+
+
+if __name__ == "__main__":
+    main()
