@@ -105,6 +105,17 @@ def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0], table[:, 1]
 
 
+def read_ground_truth(path: Path, count: int, expected: str) -> np.ndarray:
+    """(count, 4, 4) T_world_cam from a KITTI poses file with `count` rows; `expected` says in
+    the error what the count is of (e.g. "DIR 120 images")."""
+    rows = read_number_rows(path, 12)
+    if len(rows) != count:
+        raise DatasetFormatError(f"{path} has {len(rows)} poses but {expected}")
+    T_world_cam = np.tile(np.eye(4), (count, 1, 1))
+    T_world_cam[:, :3, :] = rows.reshape(-1, 3, 4)
+    return T_world_cam
+
+
 def speeds_at(
     times_s: np.ndarray, path: Path | None, speed_mps: float | None, what: str
 ) -> tuple[np.ndarray, str]:
@@ -194,13 +205,7 @@ class FolderScene(SceneDataset):
         self.speeds_mps, self.speed_source_description = self._speeds(speed, speed_mps)
         self.ground_truth_T_world_cam = None
         if poses is not None:
-            rows = read_number_rows(self.root / poses, 12)
-            if len(rows) != count:
-                raise DatasetFormatError(
-                    f"{self.root / poses} has {len(rows)} poses but {image_dir} {count} images"
-                )
-            T_world_cam = np.tile(np.eye(4), (count, 1, 1))
-            T_world_cam[:, :3, :] = rows.reshape(-1, 3, 4)
+            T_world_cam = read_ground_truth(self.root / poses, count, f"{image_dir} {count} images")
             self.ground_truth_T_world_cam = T_world_cam[self.frame_numbers]
 
         K_native, declared_size = read_intrinsics(self.root / intrinsics)

@@ -19,10 +19,9 @@ import torch
 from continual_slam.data.files import (
     CorruptImageError,
     DatasetFormatError,
-    read_number_rows,
     to_rgb_float,
 )
-from continual_slam.data.folder import read_intrinsics, speeds_at
+from continual_slam.data.folder import read_ground_truth, read_intrinsics, speeds_at
 from continual_slam.data.frame_range import select_frames
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.scene import SceneDataset
@@ -112,14 +111,8 @@ class VideoScene(SceneDataset):
         self.speeds_mps, self.speed_source_description = self._speeds(speed, speed_mps)
         self.ground_truth_T_world_cam = None
         if poses is not None:
-            poses_path = self._side_file(poses)
-            rows = read_number_rows(poses_path, 12)
-            if len(rows) != count:
-                raise DatasetFormatError(
-                    f"{poses_path} has {len(rows)} poses but {self.path} {count} frames"
-                )
-            T_world_cam = np.tile(np.eye(4), (count, 1, 1))
-            T_world_cam[:, :3, :] = rows.reshape(-1, 3, 4)
+            expected = f"{self.path} {count} frames"
+            T_world_cam = read_ground_truth(self._side_file(poses), count, expected)
             self.ground_truth_T_world_cam = T_world_cam[self.frame_numbers]
         K_native, declared_size = read_intrinsics(self._side_file(intrinsics))
         if declared_size is not None and declared_size != self.native_size:
