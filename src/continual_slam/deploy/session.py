@@ -19,7 +19,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -35,11 +35,12 @@ from continual_slam.deploy.stream import (
     cpu_trainer,
     fit_scene,
     overlay_callbacks,
+    restore_run_state,
     scene_folder_name,
     scene_module,
 )
 from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
-from continual_slam.run_state import StreamProgress, load_run_state, save_run_state
+from continual_slam.run_state import save_run_state
 from continual_slam.strategies import SceneInfo
 
 _END_OF_SCENE = object()
@@ -176,7 +177,9 @@ class ContinualSLAM:
         self.step_timeout_s = step_timeout_s
         self.state_dir = self.output_dir / "state"
         self.writer = RunWriter(self.output_dir, deployment.loggers)
-        self.progress = self._restore(init_state)
+        self.progress = restore_run_state(
+            deployment.strategy, self.state_dir, init_state, deployment.start_step
+        )
         self._scene: LiveScene | None = None
         self._frames: _HandedOverFrames | None = None
         self._module: OnlineAdaptationModule | None = None
@@ -209,22 +212,6 @@ class ContinualSLAM:
         init_state = cfg.get("init_state")
         deployment = deployment_from_config(cfg, Path(output_dir))
         return cls(deployment, output_dir, Path(str(init_state)) if init_state else None)
-
-    def _restore(self, init_state: Path | None) -> StreamProgress:
-        strategy = self.deployment.strategy
-        saved = load_run_state(self.state_dir)
-        if saved is not None:
-            strategy.load_state_dict(saved[0])
-            return saved[1]
-        progress = StreamProgress(logger_step=self.deployment.start_step)
-        if init_state is not None:
-            saved = load_run_state(Path(init_state))
-            if saved is None:
-                raise FileNotFoundError(f"init_state {init_state} holds no saved state")
-            strategy.load_state_dict(saved[0])
-            progress = StreamProgress()
-        save_run_state(self.state_dir, strategy.state_dict(), progress)
-        return progress
 
     # --- scenes ----------------------------------------------------------------------------
 
@@ -277,15 +264,7 @@ class ContinualSLAM:
             self.output_dir, self.deployment.loggers, progress_bar=False
         )
 
-        deployment = Deployment(
-            self.deployment.strategy,
-            self.deployment.loss,
-            self.deployment.slam,
-            self.deployment.options,
-            seed=self.deployment.seed,
-            loggers=self.deployment.loggers,
-            trainer=make,
-        )
+        deployment = replace(self.deployment, trainer=make)
         module, frames, label = self._module, self._frames, scene_folder_name(index, self._scene)
 
         def run() -> None:

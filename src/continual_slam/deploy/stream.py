@@ -138,7 +138,7 @@ def run_stream(
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     state_dir = output_dir / "state"
-    progress = _restore(strategy, state_dir, init_state, deployment.start_step)
+    progress = restore_run_state(strategy, state_dir, init_state, deployment.start_step)
     checkpoint = _valid_scene_checkpoint(state_dir, progress)
     if checkpoint is not None:
         strategy.load_state_dict(checkpoint.strategy_state)
@@ -284,7 +284,7 @@ def fit_scene(
     return time.perf_counter() - started
 
 
-def _restore(
+def restore_run_state(
     strategy: ContinualStrategy, state_dir: Path, init_state: Path | None, start_step: int
 ) -> StreamProgress:
     """The progress to continue from, with the strategy's state loaded: the run folder's own
