@@ -1,7 +1,7 @@
 """The live session's per-step overhead over the batch job's step, on the same toy frames.
 
     python scripts/benchmark_session.py --strategy dual --height 96 --width 320 --cycles 5 \
-        --frames 8 --warmup 2 --repeats 2 [--json]
+        --frames 8 --warmup 2 --repeats 2 [--json] [--table DIR]
 
 The batch job's time per adapted frame is the interval between the ends of consecutive
 training steps inside its Trainer (the step, Lightning's work around it and reading the next
@@ -9,16 +9,20 @@ frame); the session's is the wall time of `ContinualSLAM.step()` on the same fra
 as uint8 RGB (conversion, hand-over to the worker thread, the same loop, the result). Both start
 from the same seeded weights; the runs alternate (batch, session, batch, ...) in this process,
 so a change of the machine's load hits both alike. Prints the medians over the timed adapted
-frames, their ratio and the load average.
+frames, their ratio and the load average; `--table DIR` also writes DIR/table.json for the docs
+(`cslam results render`). What the runs print goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
 import os
+import shlex
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,6 +35,7 @@ from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
 from continual_slam.deploy.stream import Deployment, adapt_scene
+from continual_slam.evaluation.table_result import write_table_result
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
@@ -113,14 +118,19 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2, help="adapted frames not timed")
     parser.add_argument("--repeats", type=int, default=2, help="alternating runs of each")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--table", type=Path, help="also write DIR/table.json for the docs")
     args = parser.parse_args()
+    started = time.perf_counter()
     # the batch path reads the toy frames as floats, the session gets them as 8-bit RGB: the
     # same work per step (this compares times, not results; tests/deploy/test_session.py does)
     scene = ToyScene(
         num_frames=2 + args.warmup + args.frames, height=args.height, width=args.width, seed=0
     )
     batch, session = [], []
-    with tempfile.TemporaryDirectory(prefix="cslam-session-bench-") as tmp:
+    with (
+        tempfile.TemporaryDirectory(prefix="cslam-session-bench-") as tmp,
+        contextlib.redirect_stdout(sys.stderr),
+    ):
         for repeat in range(args.repeats):
             batch += _batch_seconds(args, scene)
             session += _session_seconds(args, scene, Path(tmp) / f"run_{repeat}")
@@ -136,6 +146,9 @@ def main() -> None:
         "overhead": statistics.median(session) / statistics.median(batch) - 1,
         "load_average": os.getloadavg(),
     }
+    if args.table is not None:
+        command = f"python scripts/benchmark_session.py {shlex.join(sys.argv[1:])}"
+        write_table_result(args.table, _table(report), command, started)
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -146,6 +159,33 @@ def main() -> None:
         f"{100 * report['overhead']:+.1f} % over {len(batch)} frames each "
         f"(load {report['load_average'][0]:.2f})"
     )
+
+
+def _table(report: dict) -> dict:
+    """The report as a table.json table: seconds per adapted frame of each path."""
+    return {
+        "title": "Live session against the batch job: seconds per adapted frame",
+        "columns": ["Path", "s/frame (median)", "Frames timed"],
+        "rows": [
+            [
+                "batch job (the Trainer's loop of train.py)",
+                report["batch_seconds_per_frame"],
+                report["timed_frames"],
+            ],
+            [
+                "live session (ContinualSLAM.step())",
+                report["session_seconds_per_frame"],
+                report["timed_frames"],
+            ],
+        ],
+        "formats": {"1": ".3f", "2": "d"},
+        "notes": [
+            f"Session overhead {100 * report['overhead']:+.1f} %. One sitting, the two paths "
+            f"alternating in one process: {report['strategy']}, "
+            f"{report['height']}x{report['width']}, c = {report['cycles']}, "
+            f"{report['threads']} threads, load average {report['load_average'][0]:.2f} at the end."
+        ],
+    }
 
 
 if __name__ == "__main__":

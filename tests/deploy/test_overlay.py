@@ -17,6 +17,7 @@ from continual_slam.evaluation.overlay import (
     overlay_image,
     write_overlay_video,
 )
+from continual_slam.evaluation.protocol.render import OVERLAY_STILL, add_result
 
 
 def _video_frames(path: Path) -> list[np.ndarray]:
@@ -54,6 +55,12 @@ def test_train_py_writes_a_playable_overlay_of_every_used_frame(tmp_path: Path):
         assert not (folder / FRAMES_DIR).exists()  # joined into the video, then removed
         # the path panel draws something once the camera has moved; the depth panel too
         assert frames[-1][:, 128:].max() > 100 and frames[-1][:, 64:128].std() > 0
+    # `cslam results add` keeps each scene's last overlay frame as the docs' still
+    add_result(tmp_path, tmp_path / "results")
+    for row in summary:
+        still = cv2.imread(str(tmp_path / "results" / "scenes" / row["scene"] / OVERLAY_STILL))
+        last = _video_frames(tmp_path / "scenes" / row["scene"] / "overlay.mp4")[-1]
+        np.testing.assert_array_equal(still, last)
 
 
 def test_frames_left_by_a_killed_run_are_joined_with_the_rest(tmp_path: Path):

@@ -143,6 +143,36 @@ def test_bad_images_are_refused_or_skipped_and_counted(tmp_path):
     assert metrics["frames_total"] == 3
 
 
+class _FailsOnThirdFrame(ExpertStrategy):
+    def after_frame(self, online) -> None:
+        self.frames_seen = getattr(self, "frames_seen", 0) + 1
+        if self.frames_seen == 3:
+            raise RuntimeError("a strategy's error in the third adapted frame")
+
+
+def test_the_loops_error_reaches_step_and_the_callers_grad_mode_is_its_own(tmp_path):
+    """The Trainer's loop runs on the caller's thread: its error is raised by step(), the scene
+    is then over (a new one can start), and the caller's grad mode stays the caller's."""
+    scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")
+    images = [cv2.cvtColor(cv2.imread(str(p)), cv2.COLOR_BGR2RGB) for p in scene.image_paths]
+    session = ContinualSLAM(
+        _deployment(_FailsOnThirdFrame, tmp_path / "run", SYNCHRONOUS), tmp_path / "run"
+    )
+    with torch.no_grad():  # the loop still trains with gradients
+        session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH))
+        adapted = 0
+        with pytest.raises(RuntimeError, match="third adapted frame"):
+            for index, image in enumerate(images):
+                adapted += session.step(image, scene.times_s[index], 8.0).adapted
+                assert not torch.is_grad_enabled()
+        assert adapted == 2
+    with pytest.raises(RuntimeError, match="no scene is running"):
+        session.step(images[0], 0.0, 8.0)
+    session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH))
+    assert session.step(images[0], 0.0, 8.0).used
+    session.close()
+
+
 def test_a_session_from_the_config_writes_a_run_folder_and_continues_it(tmp_path):
     overrides = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
     scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")

@@ -8,23 +8,26 @@
     slam.close()
 
 The session runs the batch job's own per-scene code (`scene_module` and `fit_scene`: the
-OnlineAdaptationModule under a Lightning Trainer) in a worker thread whose frames come from
-`step()`, and writes through the same `RunWriter` and state files as `run_stream`; so a scene fed
-frame by frame gives `train.py`'s trajectory bit for bit (tests/deploy/test_session.py), and a
-session continues the state of a batch run (`init_state`, or the same run folder) and back.
+OnlineAdaptationModule under a Lightning Trainer) in a greenlet on the caller's thread: `step()`
+switches into the Trainer's loop with its frame and the loop switches back when it asks for the
+next one. No second thread runs torch: a second OpenMP thread pool, even an idle one, makes
+libgomp throttle the spinning of the working pool's threads once the process has more of them
+than CPUs, and each step slows by 10-50 % (scripts/benchmark_session.py measures the session
+against the batch job). The session writes through the same `RunWriter` and state files as
+`run_stream`; so a scene fed frame by frame gives `train.py`'s trajectory bit for bit
+(tests/deploy/test_session.py), and a session continues the state of a batch run (`init_state`,
+or the same run folder) and back.
 """
 
 from __future__ import annotations
 
-import queue
-import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import greenlet
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import Callback
 from torch.utils.data import IterableDataset
 
 from continual_slam.data.resize import ImageFit
@@ -44,6 +47,7 @@ from continual_slam.run_state import save_run_state
 from continual_slam.strategies import SceneInfo
 
 _END_OF_SCENE = object()
+_NEXT_FRAME = object()  # what the scene's loop sends to step() when it wants the next frame
 
 
 @dataclass
@@ -129,32 +133,35 @@ class LiveScene:
         )
 
 
+def _switch(target: greenlet.greenlet, *value):
+    """Switch to `target` with `value` (none: start it) and return what is sent back; torch's
+    thread-local grad mode, which the caller and the Trainer's loop share on one thread, is kept
+    on each side."""
+    grad_enabled = torch.is_grad_enabled()
+    try:
+        return target.switch(*value)
+    finally:
+        torch.set_grad_enabled(grad_enabled)
+
+
 class _HandedOverFrames(IterableDataset):
     """The frames `step()` hands over, in order, until the scene ends.
 
-    It has a length (an upper bound, `max_frames`) so that Lightning does not fetch a frame ahead
-    of the one it processes (it prefetches only from iterables of unknown length)."""
+    Asking for the next frame switches from the Trainer's loop (the scene's greenlet) back to
+    `step()`, which has then had its frame fully processed. It has a length (an upper bound,
+    `max_frames`) so that Lightning does not fetch a frame ahead of the one it processes (it
+    prefetches only from iterables of unknown length)."""
 
-    def __init__(self, max_frames: int) -> None:
+    def __init__(self, max_frames: int, caller: greenlet.greenlet) -> None:
         self.max_frames = max_frames
-        self.inbox: queue.Queue = queue.Queue(maxsize=1)
+        self.caller = caller
 
     def __iter__(self):
-        while (item := self.inbox.get()) is not _END_OF_SCENE:
+        while (item := _switch(self.caller, _NEXT_FRAME)) is not _END_OF_SCENE:
             yield item
 
     def __len__(self) -> int:
         return self.max_frames
-
-
-class _FrameDone(Callback):
-    """Tells the session that the Trainer has finished a frame."""
-
-    def __init__(self, outbox: queue.Queue) -> None:
-        self.outbox = outbox
-
-    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
-        self.outbox.put("frame")
 
 
 class ContinualSLAM:
@@ -162,7 +169,8 @@ class ContinualSLAM:
 
     output_dir: the run folder (as train.py's): per-scene folders, summary.json, state/. With
     saved state there the session continues it; else `init_state` (another run's state folder)
-    replaces the strategy's state. step_timeout_s: how long step() waits for a frame's result.
+    replaces the strategy's state. Use a session from one thread (the one that starts its
+    scenes).
     """
 
     def __init__(
@@ -170,11 +178,9 @@ class ContinualSLAM:
         deployment: Deployment,
         output_dir: Path,
         init_state: Path | None = None,
-        step_timeout_s: float = 600.0,
     ) -> None:
         self.deployment = deployment
         self.output_dir = Path(output_dir)
-        self.step_timeout_s = step_timeout_s
         self.state_dir = self.output_dir / "state"
         self.writer = RunWriter(self.output_dir, deployment.loggers)
         self.progress = restore_run_state(
@@ -183,9 +189,7 @@ class ContinualSLAM:
         self._scene: LiveScene | None = None
         self._frames: _HandedOverFrames | None = None
         self._module: OnlineAdaptationModule | None = None
-        self._thread: threading.Thread | None = None
-        self._events: queue.Queue = queue.Queue()
-        self._error: BaseException | None = None
+        self._loop: greenlet.greenlet | None = None
         self._wall_s = 0.0
         self._frame_count = 0
         self._loops = 0
@@ -248,18 +252,14 @@ class ContinualSLAM:
             name=self._scene.scene_name, environment=self._scene.environment, index=index
         )
         self._module = scene_module(self.deployment, info, logger_step=self.progress.logger_step)
-        self._frames = _HandedOverFrames(max_frames)
+        self._frames = _HandedOverFrames(max_frames, caller=greenlet.getcurrent())
         self._frame_count = 0
         self._loops = 0
-        self._error = None
-        callbacks = [  # the overlay frame is written before step() returns
-            *overlay_callbacks(
-                self.deployment,
-                self.output_dir / "scenes" / scene_folder_name(index, self._scene),
-                self._scene,
-            ),
-            _FrameDone(self._events),
-        ]
+        callbacks = overlay_callbacks(  # the overlay frame is written before step() returns
+            self.deployment,
+            self.output_dir / "scenes" / scene_folder_name(index, self._scene),
+            self._scene,
+        )
         make = self.deployment.trainer or cpu_trainer(
             self.output_dir, self.deployment.loggers, progress_bar=False
         )
@@ -267,18 +267,11 @@ class ContinualSLAM:
         deployment = replace(self.deployment, trainer=make)
         module, frames, label = self._module, self._frames, scene_folder_name(index, self._scene)
 
-        def run() -> None:
-            try:
-                self._wall_s = fit_scene(
-                    deployment, module, frames, label, num_workers=0, callbacks=callbacks
-                )
-            except BaseException as error:  # handed to the caller of step() / end_scene()
-                self._error = error
-            finally:
-                self._events.put("scene")
+        def run() -> float:
+            return fit_scene(deployment, module, frames, label, num_workers=0, callbacks=callbacks)
 
-        self._thread = threading.Thread(target=run, name="continual-slam-scene", daemon=True)
-        self._thread.start()
+        self._loop = greenlet.greenlet(run)
+        self._resume(expect_end=False)  # the Trainer's set-up, up to the first frame
 
     def step(
         self, image: np.ndarray, timestamp_s: float, speed_mps: float | None = None
@@ -290,8 +283,7 @@ class ContinualSLAM:
         started = time.perf_counter()
         frame = self._scene.frame(self._frame_count, image, timestamp_s, speed_mps)
         self._frame_count += 1
-        self._frames.inbox.put(frame)
-        self._wait_for("frame")
+        self._resume(frame, expect_end=False)
         module = self._module
         record = module.frame_records[-1]
         T_world_cam = T_prev_cur = None
@@ -321,11 +313,9 @@ class ContinualSLAM:
         state theta_i; returns the scene's metrics."""
         if self._scene is None:
             raise RuntimeError("no scene is running")
-        self._frames.inbox.put(_END_OF_SCENE)
-        self._wait_for("scene")
+        self._wall_s = self._resume(_END_OF_SCENE, expect_end=True)
         module, scene = self._module, self._scene
-        self._thread.join()
-        self._scene = self._frames = self._module = self._thread = None
+        self._forget_scene()
         index = len(self.progress.completed_scenes)
         folder_name = scene_folder_name(index, scene)
         step = self.progress.logger_step + module.frames_total
@@ -340,23 +330,28 @@ class ContinualSLAM:
         return metrics
 
     def close(self) -> None:
-        """End a running scene (writing it and the state) and the worker thread."""
+        """End a running scene (writing it and the state) and the loggers."""
         if self._scene is not None:
             self.end_scene()
         self.writer.finish()
 
-    def _wait_for(self, event: str) -> None:
-        """Block until the worker reports `event`; its error (or the scene ending early) is
+    def _resume(self, *value, expect_end: bool):
+        """Hand `value` to the scene's loop (none: start it) and run it until it wants the next
+        frame (or, with `expect_end`, until it ends: its wall seconds are returned). Its error is
         raised here, and the scene is then over (the state of the last finished scene stays)."""
         try:
-            reported = self._events.get(timeout=self.step_timeout_s)
-        except queue.Empty:
-            raise TimeoutError(
-                f"the scene's worker reported nothing within {self.step_timeout_s} s"
-            ) from None
-        if self._error is not None or reported != event:
-            error = self._error or RuntimeError("the scene's worker stopped before its end")
-            self._thread.join()
-            self._scene = self._frames = self._module = self._thread = None
-            self._error = None
-            raise error
+            answer = _switch(self._loop, *value)
+        except BaseException:
+            self._forget_scene()
+            raise
+        if self._loop.dead != expect_end:
+            self._forget_scene()
+            raise RuntimeError(
+                "the scene's loop ended before its end_scene()"
+                if not expect_end
+                else "the scene's loop asked for a frame after its end"
+            )
+        return answer
+
+    def _forget_scene(self) -> None:
+        self._scene = self._frames = self._module = self._loop = None

@@ -99,3 +99,20 @@ def write_overlay_video(scene_folder: Path, fps: float = 10.0) -> int:
     partial.replace(target)
     shutil.rmtree(folder)
     return len(paths)
+
+
+def last_video_frame(video_path: Path) -> np.ndarray:
+    """(H, W, 3) uint8 BGR: the last frame of a video (of overlay.mp4: the whole path)."""
+    capture = cv2.VideoCapture(str(video_path))
+    if not capture.isOpened():
+        raise OSError(f"OpenCV cannot open {video_path}")
+    last = None
+    while True:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        last = frame
+    capture.release()
+    if last is None:
+        raise ValueError(f"{video_path}: no frame could be decoded")
+    return last

@@ -25,6 +25,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
+
+from continual_slam.evaluation.overlay import VIDEO_FILE, last_video_frame
 from continual_slam.evaluation.protocol.figures import draw_figures
 from continual_slam.evaluation.protocol.report import Table, build_tables
 from continual_slam.evaluation.run_summary import plot_run_summary, run_summary_table
@@ -207,13 +210,15 @@ def render_repository(
 
 
 RUN_SCENE_FILES = ("trajectory.txt", "ground_truth.txt")
+OVERLAY_STILL = "overlay_last_frame.png"  # from a scene's overlay.mp4 (outputs.video=true)
 
 
 def add_result(run_dir: Path, target: Path) -> list[Path]:
     """Copy a run folder's result files into `target` (a results folder); returns the copies.
 
     A protocol run gives protocol.json; a `python train.py` run summary.json and, for each scene
-    it lists, scenes/<scene>/trajectory.txt and ground_truth.txt (those that exist)."""
+    it lists, scenes/<scene>/trajectory.txt and ground_truth.txt (those that exist) and, from a
+    scene's overlay.mp4, its last frame as overlay_last_frame.png."""
     if (run_dir / "protocol.json").is_file():
         target.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(run_dir / "protocol.json", target / "protocol.json")
@@ -235,6 +240,12 @@ def add_result(run_dir: Path, target: Path) -> list[Path]:
                 destination.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(source, destination)
                 copied.append(destination)
+        video = run_dir / "scenes" / row["scene"] / VIDEO_FILE
+        if video.is_file():
+            still = target / "scenes" / row["scene"] / OVERLAY_STILL
+            still.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(still), last_video_frame(video))
+            copied.append(still)
     return copied
 
 
