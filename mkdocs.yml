@@ -59,6 +59,7 @@ nav:
   - Extending:
       - extending/index.md
       - A strategy: extending/strategy.md
+      - An add-on: extending/addon.md
       - A replay buffer: extending/buffer.md
       - A dataset: extending/dataset.md
       - A SLAM backend: extending/slam_backend.md

@@ -60,15 +60,31 @@ def test_pretrain_composes_with_every_option(group):
         assert cfg.task == "pretrain"
 
 
+#: conf/strategy presets: a registered strategy combined with add-ons, under a name of its own
+STRATEGY_PRESETS = {"ewc": "expert"}
+
+
 @pytest.mark.parametrize("kind, group", sorted(REGISTRY_GROUPS.items()))
 def test_registered_names_and_config_files_agree(kind, group):
     registry = REGISTRIES[kind]
-    assert set(registry.names()) == set(config_options(group)), (
+    presets = STRATEGY_PRESETS if group == "strategy" else {}
+    assert set(registry.names()) | set(presets) == set(config_options(group)), (
         f"registered {kind} and the {group} options on Hydra's search path differ"
     )
-    for name in registry.names():
+    for name in [*registry.names(), *presets]:
         target = compose_config("train", [f"{group}={name}"])[group]["_target_"]
-        assert get_class(target) is registry.get(name), f"{group}={name} targets {target}"
+        expected = registry.get(presets.get(name, name))
+        assert get_class(target) is expected, f"{group}={name} targets {target}"
+
+
+def test_registered_addons_and_config_files_agree():
+    registry = REGISTRIES["addons"]
+    assert set(registry.names()) == set(config_options("addon"))
+    for name in registry.names():
+        override = f"+addon@strategy.addons.network.{name}={name}"
+        cfg = compose_config("train", ["strategy=expert", override])
+        target = cfg.strategy.addons.network[name]["_target_"]
+        assert get_class(target) is registry.get(name), f"addon {name} targets {target}"
 
 
 def test_train_py_prints_the_composed_job_config(repo_root, tmp_path):

@@ -1,5 +1,7 @@
-# Elastic weight consolidation on the adapting parameters (a CL baseline beyond the paper).
-_target_: continual_slam.strategies.EwcStrategy
-_partial_: true
-ewc_lambda: 100.0           # weight of the quadratic penalty
-fisher_decay: 1.0           # running Fisher: F <- decay * F + F_scene at each scene end
+# B_expert with elastic weight consolidation on its network (a CL baseline beyond the paper): a
+# preset composed of strategy=expert and the ewc add-on (conf/addon/ewc.yaml); its options are
+# strategy.addons.network.ewc.ewc_lambda and .fisher_decay.
+defaults:
+  - expert
+  - /addon@addons.network.ewc: ewc
+  - _self_

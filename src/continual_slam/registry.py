@@ -102,12 +102,14 @@ DATASETS = Registry(
     ),
 )
 STRATEGIES = Registry("strategies", ("continual_slam.strategies",))
+ADDONS = Registry("addons", ("continual_slam.strategies.addons",))
 BUFFERS = Registry("buffers", ("continual_slam.buffers",))
 SLAM_BACKENDS = Registry("slam_backends", ("continual_slam.slam",))
 
 REGISTRIES: dict[str, Registry] = {
     "datasets": DATASETS,
     "strategies": STRATEGIES,
+    "addons": ADDONS,
     "buffers": BUFFERS,
     "slam": SLAM_BACKENDS,
 }

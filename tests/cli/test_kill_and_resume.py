@@ -30,7 +30,8 @@ def _command(run_dir: Path) -> list[str]:
         "train.py",
         "stream=single",
         "dataset=toy",
-        "strategy=dual",
+        "strategy=dual",  # with EWC on the generalizer: a combination's add-on state resumes too
+        "+addon@strategy.addons.generalizer.ewc=ewc",
         "logger=none",
         f"stream.scenes=[{_scene(0)},{_scene(1)}]",
         "adaptation.update_cycles=2",

@@ -39,6 +39,7 @@ TITLES = {
     "dataset.md": {"my_datasets/frame_list.py", "conf/dataset/frame_list.yaml"},
     "slam_backend.md": {"my_slam/smoothed_odometry.py", "conf/slam/smoothed_odometry.yaml"},
     "strategy.md": {"my_strategies/my_replay.py", "conf/strategy/my_replay.yaml"},
+    "addon.md": {"my_addons/l2_anchor.py", "conf/addon/l2_anchor.yaml"},
 }
 
 # A deployment of a few seconds: no pre-training stage, no logger, two update cycles.
@@ -275,3 +276,16 @@ def test_strategy_recipe_adapts_and_fills_its_buffer(recipe, tmp_path: Path):
     assert state["seen_environments"] == ["env0", "env1"]
     assert [env for _, env, *_ in state["buffer"]["entries"]] == ["env0"] * 4 + ["env1"] * 4
     assert len(progress.completed_scenes) == 2
+
+
+def test_addon_recipe_pulls_towards_its_anchor_and_saves_it(recipe, tmp_path: Path):
+    overrides = recipe("addon.md")
+    addon = ["strategy=dual", "+addon@strategy.addons.generalizer.l2_anchor=l2_anchor"]
+    cfg = _two_scene_config(overrides + TOY_SCENE + addon, TOY_SCENES)
+    run_adaptation(cfg, tmp_path / "run")
+    state, progress = load_run_state(tmp_path / "run" / "state")
+    anchor = state["addons"]["generalizer"]["l2_anchor"]["anchor"]
+    generalizer = state["learners"]["generalizer"]["weights"]
+    assert anchor and len(progress.completed_scenes) == 2
+    moved = [not torch.equal(value, generalizer[name]) for name, value in anchor.items()]
+    assert any(moved)  # the generalizer adapted away from the anchor it keeps

@@ -51,8 +51,18 @@ def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, sla
     return strategy, module
 
 
-@pytest.mark.parametrize("name", ["dual", "ewc"])
-@pytest.mark.parametrize("kill_at", [2, 6])
+@pytest.mark.parametrize(
+    "name, kill_at",
+    [
+        ("dual", 2),
+        ("dual", 6),
+        ("ewc", 6),
+        # the add-ons' in-scene state (scene sums, SI's pending step, the teacher)
+        ("dual+generalizer.si", 4),
+        ("general+network.mas", 6),
+        ("expert+network.distill", 4),
+    ],
+)
 def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(name, kill_at):
     reference, reference_module = _deploy(name, saved=[])
     saved: list = []

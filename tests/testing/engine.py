@@ -15,7 +15,7 @@ from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
 from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
-from continual_slam.registry import STRATEGIES
+from continual_slam.registry import ADDONS, STRATEGIES
 from continual_slam.slam import OdometryBackend
 from continual_slam.strategies import ContinualStrategy, SceneInfo
 
@@ -28,9 +28,20 @@ def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> 
     )
 
 
-def make_strategy(name: str, seed: int = 0, buffer=None) -> ContinualStrategy:
+# conf/strategy presets that combine a strategy with add-ons, spelled as make_strategy takes them
+PRESETS = {"ewc": "expert+network.ewc"}
+
+
+def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> ContinualStrategy:
+    """A registered strategy, a preset, or "strategy+learner.addon+...": e.g.
+    "dual+generalizer.ewc" (the add-ons with their defaults, or `addon_options[addon]`)."""
+    strategy_name, *attached = PRESETS.get(name, name).split("+")
+    addons: dict[str, dict] = {}
+    for spec in attached:
+        learner, addon = spec.split(".")
+        addons.setdefault(learner, {})[addon] = ADDONS.get(addon)(**addon_options.get(addon, {}))
     torch.manual_seed(seed)
-    cls = STRATEGIES.get(name)
+    cls = STRATEGIES.get(strategy_name)
     if buffer is None and cls.uses_replay:
         buffer = UnboundedBuffer(seed=seed)
     return cls(
@@ -38,6 +49,7 @@ def make_strategy(name: str, seed: int = 0, buffer=None) -> ContinualStrategy:
         pose_net=PoseNet(),
         optimizer=functools.partial(torch.optim.Adam, lr=1e-4),
         buffer=buffer,
+        addons=addons,
     )
 
 

@@ -209,7 +209,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.window_distances_m.clear()
         self.slam.reset()
         if self.resume is None:
-            self.strategy.on_scene_start(self.scene)
+            self.strategy.run_scene_start(self.scene)
         else:
             self.strategy.load_scene_state_dict(self.resume["strategy_scene"])
         odometry = self.strategy.odometry_learner()  # after on_scene_start: weights are reset
@@ -233,7 +233,7 @@ class OnlineAdaptationModule(L.LightningModule):
             self._wait_for_updates()
             self._worker.close()
             self._worker = None
-        self.strategy.on_scene_end(self.scene)
+        self.strategy.run_scene_end(self.scene)
 
     def training_step(self, frame: Frame | UnreadableFrame, frame_number: int) -> None:
         self._process(frame)
@@ -312,7 +312,7 @@ class OnlineAdaptationModule(L.LightningModule):
         their losses and depth filled into the record; the odometry step T_prev_cur (4, 4) of
         frame t and the learners' metrics."""
         update = self._update_learners(online, frames, lightning_hooks=True)
-        self.strategy.after_frame(online)
+        self.strategy.run_after_frame(online)
         update.fill(record)
         self.last_depth = update.depth or self.last_depth
         T_prev_cur = update.T_prev_cur
@@ -337,7 +337,7 @@ class OnlineAdaptationModule(L.LightningModule):
         if self.feature_cache is not None:
             self.feature_cache.start_frame(frames, learners)
         for learner in learners:
-            batch = self.strategy.prepare_batch(learner, online)
+            batch = self.strategy.run_prepare_batch(learner, online)
             optimizer = optimizers[id(learner)] if lightning_hooks else learner.optimizer
             features = None
             if self.feature_cache is not None:
@@ -351,7 +351,8 @@ class OnlineAdaptationModule(L.LightningModule):
                     self.noise_generator,
                     features,
                 )
-                loss = prediction.terms.total + self.strategy.extra_loss(learner, batch, prediction)
+                extra = self.strategy.run_extra_loss(learner, batch, prediction)
+                loss = prediction.terms.total + extra
                 if cycle == 0:
                     first_losses[learner.name] = loss.detach()
                 optimizer.zero_grad(set_to_none=True)
@@ -364,7 +365,7 @@ class OnlineAdaptationModule(L.LightningModule):
                     self._count_fault(learner.name, frames)
                     continue
                 self.consecutive_faults = 0
-                self.strategy.after_backward(learner)
+                self.strategy.run_after_backward(learner)
                 optimizer.step()
             if learner is odometry:
                 T_prev_cur = prediction.T_prev_cur[0].detach().double().cpu().numpy()
@@ -401,7 +402,7 @@ class OnlineAdaptationModule(L.LightningModule):
 
         def update() -> None:
             result = self._update_learners(online, frames, lightning_hooks=False)
-            self.strategy.after_frame(online)
+            self.strategy.run_after_frame(online)
             self._snapshot.refresh(self.strategy.odometry_learner().pose_net, number)
             self.frames_adapted_behind += 1
             result.metrics["adapt/pose_lag_frames"] = float(number - weights_frame)

@@ -2,14 +2,12 @@
 
 from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 from continual_slam.strategies.dual import DualNetworkStrategy
-from continual_slam.strategies.ewc import EwcStrategy
 from continual_slam.strategies.offline import OfflineStrategy
 from continual_slam.strategies.single_network import ExpertStrategy, FixedStrategy, GeneralStrategy
 
 __all__ = [
     "ContinualStrategy",
     "DualNetworkStrategy",
-    "EwcStrategy",
     "ExpertStrategy",
     "FixedStrategy",
     "GeneralStrategy",

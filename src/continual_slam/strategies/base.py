@@ -18,6 +18,11 @@ fixed order:
         after_frame(x_t)                           e.g. add x_t to the replay buffer
     on_scene_end(scene)                            once, after the last frame
 
+Add-ons (`continual_slam.strategies.addons`: EWC, SI, MAS, distillation, ...) attach to a
+learner (`addons={"generalizer": {"ewc": EwcAddon()}}`) and run after each of these hooks (before
+it at scene end), chained by return values. The online loop calls the `run_<hook>` methods,
+which call the strategy's hook and then its add-ons'; a strategy overrides only the hooks.
+
 Before the first scene of a fresh run, `seed_from_pretraining(environment, triplets)` marks the
 pre-training environment as seen and fills the buffer with its triplets (paper: the Cityscapes
 data seeds the replay buffer).
@@ -36,8 +41,9 @@ strategy that keeps per-scene attributes must extend both, or a resumed run woul
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
@@ -47,6 +53,9 @@ from continual_slam.data.resize import resize_triplet
 from continual_slam.data.types import Triplet, collate_triplets
 from continual_slam.learning import Learner, OptimizerFactory, TripletPrediction
 from continual_slam.networks import DepthNet, PoseNet
+
+if TYPE_CHECKING:
+    from continual_slam.strategies.addons.base import StrategyAddon
 
 STATE_FORMAT = "continual_slam.strategy"
 
@@ -66,6 +75,7 @@ class ContinualStrategy(ABC):
     Constructed by Hydra from `conf/strategy/<name>.yaml` (with `_partial_: true`); the run then
     supplies the initial networks, the optimiser factory and the replay buffer. The learners live
     in `self.learners` (an nn.ModuleDict the online module registers, so they follow its device).
+    `addons`: per adapting learner's name, its add-ons by name, in the order they run.
     """
 
     #: whether the strategy draws from / adds to a replay buffer (checked before a run starts)
@@ -78,6 +88,7 @@ class ContinualStrategy(ABC):
         optimizer: OptimizerFactory,
         buffer: ReplayBuffer | None = None,
         freeze_encoders: bool = True,
+        addons: Mapping[str, Mapping[str, StrategyAddon]] | None = None,
     ) -> None:
         if self.uses_replay and buffer is None:
             raise ValueError(f"strategy {type(self).__name__} needs a replay buffer")
@@ -87,6 +98,7 @@ class ContinualStrategy(ABC):
         self.seen_environments: list[str] = []
         self.scene: SceneInfo | None = None
         self.learners = nn.ModuleDict(self.build_learners(depth_net, pose_net))
+        self.addons = self._check_addons(addons or {})
 
     # --- what a strategy must say -------------------------------------------------------------
     @abstractmethod
@@ -125,11 +137,85 @@ class ContinualStrategy(ABC):
         """What on_scene_start built for the current scene (in-scene checkpoints)."""
         if self.scene is None:
             raise RuntimeError("scene_state_dict() is only defined inside a scene")
-        return {"scene": asdict(self.scene)}
+        return {"scene": asdict(self.scene), "addons": self._addon_states("scene_state_dict")}
 
     def load_scene_state_dict(self, state: dict) -> None:
         """Resume inside a scene (after load_state_dict), in place of on_scene_start."""
         self.scene = SceneInfo(**state["scene"])
+        self._check_addon_states(state.get("addons", {}))
+        for learner_name, addons in self.addons.items():
+            for name, addon in addons.items():
+                addon.load_scene_state_dict(
+                    self.learners[learner_name], state["addons"][learner_name][name]
+                )
+
+    # --- what the online loop calls: the hook, then the learner's add-ons ------------------------
+    def run_scene_start(self, scene: SceneInfo) -> None:
+        self.on_scene_start(scene)
+        for learner, addon in self._attached():
+            addon.on_scene_start(learner, scene)
+
+    def run_prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
+        batch = self.prepare_batch(learner, online)
+        for addon in self.addons.get(learner.name, {}).values():
+            batch = addon.prepare_batch(learner, batch, online)
+        return batch
+
+    def run_extra_loss(
+        self, learner: Learner, batch: Triplet, prediction: TripletPrediction
+    ) -> Tensor:
+        loss = self.extra_loss(learner, batch, prediction)
+        for addon in self.addons.get(learner.name, {}).values():
+            loss = loss + addon.extra_loss(learner, batch, prediction)
+        return loss
+
+    def run_after_backward(self, learner: Learner) -> None:
+        self.after_backward(learner)
+        addons = self.addons.get(learner.name)
+        if not addons:
+            return
+        parameters = {
+            n: p for n, p in learner.named_parameters() if p.requires_grad and p.grad is not None
+        }
+        gradients = {n: p.grad for n, p in parameters.items()}
+        for addon in addons.values():
+            gradients = addon.after_backward(learner, gradients)
+        for name, gradient in gradients.items():
+            if gradient is not parameters[name].grad:
+                parameters[name].grad = gradient
+
+    def run_after_frame(self, online: Triplet) -> None:
+        self.after_frame(online)
+        for learner, addon in self._attached():
+            addon.after_frame(learner, online)
+
+    def run_scene_end(self, scene: SceneInfo) -> None:
+        for learner, addon in self._attached():
+            addon.on_scene_end(learner, scene)
+        self.on_scene_end(scene)
+
+    def _attached(self) -> list[tuple[Learner, StrategyAddon]]:
+        return [
+            (self.learners[name], addon)
+            for name, addons in self.addons.items()
+            for addon in addons.values()
+        ]
+
+    def _check_addons(
+        self, addons: Mapping[str, Mapping[str, StrategyAddon]]
+    ) -> dict[str, dict[str, StrategyAddon]]:
+        """The add-ons as plain dicts; each on an adapting learner of this strategy."""
+        adapting = [name for name, learner in self.learners.items() if learner.adapts]
+        checked = {}
+        for learner_name, by_name in addons.items():
+            if learner_name not in adapting:
+                raise ValueError(
+                    f"add-ons for learner {learner_name!r}: {type(self).__name__} has the "
+                    f"adapting learners {adapting}"
+                )
+            if by_name:
+                checked[str(learner_name)] = {str(k): v for k, v in by_name.items()}
+        return checked
 
     # --- helpers for subclasses ---------------------------------------------------------------
     def make_learner(
@@ -196,6 +282,7 @@ class ContinualStrategy(ABC):
             "seen_environments": list(self.seen_environments),
             "buffer": None if self.buffer is None else self.buffer.state_dict(),
             "extra": self.extra_state(),
+            "addons": self._addon_states("state_dict"),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -219,6 +306,23 @@ class ContinualStrategy(ABC):
                 raise ValueError("strategy state has no replay buffer to restore")
             self.buffer.load_state_dict(state["buffer"])
         self.load_extra_state(state["extra"])
+        self._check_addon_states(state.get("addons", {}))
+        for learner_name, addons in self.addons.items():
+            for name, addon in addons.items():
+                addon.load_state_dict(state["addons"][learner_name][name])
+
+    def _addon_states(self, method: str) -> dict[str, dict[str, dict]]:
+        """Each add-on's `method()` (state_dict or scene_state_dict), by learner and name."""
+        return {
+            learner_name: {name: getattr(addon, method)() for name, addon in addons.items()}
+            for learner_name, addons in self.addons.items()
+        }
+
+    def _check_addon_states(self, states: dict) -> None:
+        saved = {learner: sorted(by_name) for learner, by_name in states.items()}
+        expected = {learner: sorted(by_name) for learner, by_name in self.addons.items()}
+        if saved != expected:
+            raise ValueError(f"strategy state holds the add-ons {saved}, expected {expected}")
 
     def extra_state(self) -> dict:
         """Strategy-specific state beyond learners and buffer (override together with load)."""

@@ -1,0 +1,13 @@
+"""Add-ons: continual-learning methods that attach to a learner of any strategy.
+
+`strategy=dual +addon@strategy.addons.generalizer.ewc=ewc` gives CL-SLAM's generalizer an EWC
+penalty; see `base.StrategyAddon` for the hooks and their order.
+"""
+
+from continual_slam.strategies.addons.base import StrategyAddon
+from continual_slam.strategies.addons.distill import DistillAddon
+from continual_slam.strategies.addons.ewc import EwcAddon, OnlineEwcAddon
+from continual_slam.strategies.addons.mas import MasAddon
+from continual_slam.strategies.addons.si import SiAddon
+
+__all__ = ["DistillAddon", "EwcAddon", "MasAddon", "OnlineEwcAddon", "SiAddon", "StrategyAddon"]

@@ -1,0 +1,66 @@
+"""StrategyAddon: one continual-learning method attached to one learner of any strategy.
+
+A strategy carries add-ons per learner (`addons={"generalizer": {"ewc": EwcAddon()}}`; from
+Hydra: `+addon@strategy.addons.generalizer.ewc=ewc`). After each of the strategy's own hooks the
+learner's add-ons run in their listed order, and each passes its result on by returning it:
+
+    on_scene_start(learner, scene)                        after the strategy's (weights are set)
+    batch = prepare_batch(learner, batch, online)         chained after the strategy's batch
+    loss += extra_loss(learner, batch, prediction)        summed with the strategy's
+    gradients = after_backward(learner, gradients)        chained; what the last one returns is
+                                                          what the optimiser steps on
+    after_frame(learner, online)                          after the strategy's
+    on_scene_end(learner, scene)                          before the strategy's
+
+An add-on never changes the strategy or the learner itself (its gradients go back by return
+value); what it keeps is its own, saved under its name in the strategy's state (`state_dict`,
+between scenes) and in-scene checkpoints (`scene_state_dict`, built at scene start).
+"""
+
+from __future__ import annotations
+
+from torch import Tensor
+
+from continual_slam.data.types import Triplet
+from continual_slam.learning import Learner, TripletPrediction
+from continual_slam.strategies.base import SceneInfo
+
+
+class StrategyAddon:
+    """Base class of add-ons; every hook defaults to doing nothing (see the module docstring)."""
+
+    def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
+        """The learner's weights are those of the scene's start (after the strategy's hook)."""
+
+    def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
+        """The batch the learner adapts on; `online` (B = 1) is at index 0 of `batch`."""
+        return batch
+
+    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
+        """A term added to the learner's loss (a scalar tensor)."""
+        return prediction.terms.total.new_zeros(())
+
+    def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
+        """`gradients`: the adapting parameters' (by name) after the backward pass, before the
+        optimiser step; returns those the step uses (the same tensors unless it changes them)."""
+        return gradients
+
+    def after_frame(self, learner: Learner, online: Triplet) -> None:
+        """Once per used frame, after all learners' updates and the strategy's hook."""
+
+    def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
+        """After the scene's last frame, before the strategy's hook."""
+
+    def state_dict(self) -> dict:
+        """What must survive between scenes (tensors and plain values)."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what `state_dict` returned."""
+
+    def scene_state_dict(self) -> dict:
+        """What on_scene_start and the frames so far built inside the scene."""
+        return {}
+
+    def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
+        """Resume inside a scene (after load_state_dict), in place of on_scene_start."""

@@ -1,0 +1,98 @@
+"""Memory aware synapses (Aljundi et al. 2018): importance from the outputs' sensitivity.
+
+No labels and no loss are needed: a parameter matters as much as the learner's outputs change
+when it moves. After each used frame's updates, on the online triplet,
+    Omega_k,scene += | d/d theta_k  (||D||^2 + ||t||^2 + ||r||^2) |,
+the squared L2 norms (means over their elements) of the scale-0 disparity D and the two poses'
+translations t and axis-angles r (an extra forward and backward pass per frame). At the scene
+end the scene's mean over its frames is added to Omega, theta* becomes the current weights, and
+later updates add
+    L_mas = lambda * sum_k Omega_k (theta_k - theta*_k)^2.
+A parameter that does not reach the outputs gets Omega = 0.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from continual_slam.data.types import Triplet
+from continual_slam.learning import Learner, TripletPrediction
+from continual_slam.registry import ADDONS
+from continual_slam.strategies.addons.base import StrategyAddon
+from continual_slam.strategies.addons.ewc import trainable_parameters
+from continual_slam.strategies.addons.outputs import learner_outputs
+from continual_slam.strategies.base import SceneInfo
+
+
+def output_sensitivity(learner: Learner, online: Triplet) -> dict[str, Tensor]:
+    """| d (sum of the outputs' mean squares) / d theta | per trainable parameter (zeros for
+    those the outputs do not depend on)."""
+    parameters = trainable_parameters(learner)
+    with torch.enable_grad():
+        norm = sum(output.pow(2).mean() for output in learner_outputs(learner, online))
+        gradients = torch.autograd.grad(norm, list(parameters.values()), allow_unused=True)
+    return {
+        name: torch.zeros_like(p) if g is None else g.detach().abs()
+        for (name, p), g in zip(parameters.items(), gradients, strict=True)
+    }
+
+
+@ADDONS.register("mas")
+class MasAddon(StrategyAddon):
+    """Memory aware synapses (Aljundi et al. 2018): importance from the outputs' sensitivity.
+    mas_lambda: the penalty's weight."""
+
+    def __init__(self, mas_lambda: float = 1.0) -> None:
+        if mas_lambda < 0:
+            raise ValueError("mas_lambda must be >= 0")
+        self.mas_lambda = mas_lambda
+        self.importance: dict[str, Tensor] = {}
+        self.anchor: dict[str, Tensor] = {}
+        self._scene_sum: dict[str, Tensor] = {}
+        self._scene_frames = 0
+
+    def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
+        self._scene_sum = {n: torch.zeros_like(p) for n, p in trainable_parameters(learner).items()}
+        self._scene_frames = 0
+
+    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
+        penalty = prediction.terms.total.new_zeros(())
+        if not self.importance or self.mas_lambda == 0:
+            return penalty
+        for name, parameter in trainable_parameters(learner).items():
+            penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
+        return self.mas_lambda * penalty
+
+    def after_frame(self, learner: Learner, online: Triplet) -> None:
+        for name, sensitivity in output_sensitivity(learner, online).items():
+            self._scene_sum[name] += sensitivity
+        self._scene_frames += 1
+
+    def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
+        if not self._scene_frames:
+            return
+        for name, parameter in trainable_parameters(learner).items():
+            scene_importance = self._scene_sum[name] / self._scene_frames
+            previous = self.importance.get(name)
+            self.importance[name] = (
+                scene_importance if previous is None else previous + scene_importance
+            )
+            self.anchor[name] = parameter.detach().clone()
+
+    def state_dict(self) -> dict:
+        return {"importance": dict(self.importance), "anchor": dict(self.anchor)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.importance = {k: v.clone() for k, v in state["importance"].items()}
+        self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
+
+    def scene_state_dict(self) -> dict:
+        return {
+            "scene_sum": {k: v.clone() for k, v in self._scene_sum.items()},
+            "scene_frames": self._scene_frames,
+        }
+
+    def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
+        self._scene_sum = {k: v.clone() for k, v in state["scene_sum"].items()}
+        self._scene_frames = int(state["scene_frames"])

@@ -1,0 +1,254 @@
+"""Add-ons: the contract every one keeps, and each method on a case with a known answer."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
+from torch import nn
+
+from continual_slam.buffers import ReplaySample
+from continual_slam.data.triplets import SceneTriplets
+from continual_slam.learning import Learner, forward_triplet
+from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.registry import ADDONS
+from continual_slam.strategies import SceneInfo
+from continual_slam.strategies.addons import (
+    DistillAddon,
+    MasAddon,
+    SiAddon,
+    StrategyAddon,
+)
+
+# every registered add-on once, on a one-network and on the dual strategy
+COMBINATIONS = [
+    "dual+generalizer.ewc",
+    "expert+network.online_ewc",
+    "general+network.si",
+    "general+network.mas",
+    "expert+network.distill",
+]
+ZERO_WEIGHT = {
+    "ewc": {"ewc_lambda": 0.0},
+    "online_ewc": {"ewc_lambda": 0.0},
+    "si": {"si_c": 0.0},
+    "mas": {"mas_lambda": 0.0},
+    "distill": {"weight": 0.0},
+}
+
+
+def test_every_registered_addon_is_in_the_combinations_and_has_a_zero_weight():
+    covered = {combination.split(".")[-1] for combination in COMBINATIONS}
+    assert covered == set(ADDONS.names()) == set(ZERO_WEIGHT)
+
+
+def _seed_buffer(strategy) -> None:
+    if strategy.buffer is not None:
+        triplets = SceneTriplets([tiny_scene(seed=9, environment="earlier", num_frames=4)])
+        for index in range(2):
+            strategy.buffer.add(ReplaySample.from_triplet(triplets[index], "earlier"))
+
+
+def _two_scenes(strategy):
+    """Two scenes (the second one penalised by what the first left); the second's module."""
+    _seed_buffer(strategy)
+    run_scene(strategy, tiny_scene(seed=1), index=0)
+    return run_scene(strategy, tiny_scene(seed=2), index=1, seed=7)
+
+
+@pytest.mark.parametrize("combination", COMBINATIONS)
+def test_state_round_trip_reproduces_the_next_scene_exactly(combination):
+    first = make_strategy(combination, seed=0)
+    _seed_buffer(first)
+    run_scene(first, tiny_scene(seed=1), index=0)
+    second = make_strategy(combination, seed=99)  # other weights, overwritten by the state
+    second.load_state_dict(first.state_dict())
+    a = run_scene(first, tiny_scene(seed=2), index=1, seed=7)
+    b = run_scene(second, tiny_scene(seed=2), index=1, seed=7)
+    assert (a.slam.trajectory()[1] == b.slam.trajectory()[1]).all()
+    for name in first.learners:
+        pa, pb = parameters_of(first.learners[name]), parameters_of(second.learners[name])
+        assert all(torch.equal(pa[k], pb[k]) for k in pa), name
+
+
+@pytest.mark.parametrize("combination", COMBINATIONS)
+def test_an_addon_of_weight_zero_changes_nothing(combination):
+    addon = combination.split(".")[-1]
+    bare = _two_scenes(make_strategy(combination.split("+")[0]))
+    weightless = _two_scenes(make_strategy(combination, **{addon: ZERO_WEIGHT[addon]}))
+    assert (bare.slam.trajectory()[1] == weightless.slam.trajectory()[1]).all()
+
+
+def test_a_state_with_other_addons_is_refused():
+    state = make_strategy("general+network.si").state_dict()
+    with pytest.raises(ValueError, match="add-ons"):
+        make_strategy("general+network.mas").load_state_dict(state)
+    with pytest.raises(ValueError, match="adapting learners"):
+        make_strategy("fixed+network.ewc")
+
+
+class _Recorder(StrategyAddon):
+    """Records every hook call as (hook, learner name)."""
+
+    def __init__(self, calls: list, label: str) -> None:
+        self.calls, self.label = calls, label
+
+    def on_scene_start(self, learner, scene):
+        self.calls.append((self.label, "scene_start", learner.name))
+
+    def prepare_batch(self, learner, batch, online):
+        self.calls.append((self.label, "prepare_batch", learner.name))
+        return batch
+
+    def extra_loss(self, learner, batch, prediction):
+        self.calls.append((self.label, "extra_loss", learner.name))
+        return super().extra_loss(learner, batch, prediction)
+
+    def after_backward(self, learner, gradients):
+        self.calls.append((self.label, "after_backward", learner.name))
+        return gradients
+
+    def after_frame(self, learner, online):
+        self.calls.append((self.label, "after_frame", learner.name))
+
+    def on_scene_end(self, learner, scene):
+        self.calls.append((self.label, "scene_end", learner.name))
+
+
+def test_hooks_run_in_order_after_the_strategys_and_see_its_scene_start():
+    calls: list = []
+    strategy = make_strategy("dual")
+    strategy.addons = strategy._check_addons(
+        {"generalizer": {"a": _Recorder(calls, "a"), "b": _Recorder(calls, "b")}}
+    )
+    run_scene(strategy, tiny_scene(num_frames=4), update_cycles=2, min_distance_m=0.0)
+    cycle = [("a", "extra_loss"), ("b", "extra_loss"), ("a", "after_backward")]
+    cycle += [("b", "after_backward")]
+    frame = [("a", "prepare_batch"), ("b", "prepare_batch"), *cycle, *cycle]
+    frame += [("a", "after_frame"), ("b", "after_frame")]
+    expected = [("a", "scene_start"), ("b", "scene_start"), *frame, *frame]
+    expected += [("a", "scene_end"), ("b", "scene_end")]
+    assert [(label, hook) for label, hook, _ in calls] == expected  # 4 frames: 2 triplets
+    assert {learner for *_, learner in calls} == {"generalizer"}
+
+
+def test_gradients_an_addon_returns_are_what_the_optimiser_steps_on():
+    class Zeroing(StrategyAddon):
+        def after_backward(self, learner, gradients):
+            return {name: torch.zeros_like(g) for name, g in gradients.items()}
+
+    strategy = make_strategy("expert")
+    strategy.addons = strategy._check_addons({"network": {"zero": Zeroing()}})
+    before = parameters_of(strategy.learners["network"])
+    run_scene(strategy, tiny_scene(num_frames=4), min_distance_m=0.0)
+    after = parameters_of(strategy.learners["network"])
+    assert all(torch.equal(before[k], after[k]) for k in before)  # Adam on zero gradients
+
+
+class _Quadratic(nn.Module):
+    """A stand-in learner: loss 0.5 * sum_k a_k (theta_k - c_k)^2 of one parameter vector."""
+
+    name = "network"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.theta = nn.Parameter(torch.zeros(3, dtype=torch.float64))
+        self.a = torch.tensor([1.0, 4.0, 0.0], dtype=torch.float64)  # the last one: no loss
+        self.c = torch.tensor([1.0, -0.5, 2.0], dtype=torch.float64)
+
+    def loss(self) -> torch.Tensor:
+        return 0.5 * (self.a * (self.theta - self.c) ** 2).sum()
+
+
+def _si_scene(si: SiAddon, learner: _Quadratic, steps: int, lr: float, penalty=None) -> None:
+    """Plain gradient descent on the quadratic (plus `penalty(theta)`), with SI's hooks."""
+    si.on_scene_start(learner, SceneInfo("s", "e", 0))
+    for _ in range(steps):
+        learner.zero_grad()
+        loss = learner.loss() + (0 if penalty is None else penalty())
+        loss.backward()
+        si.after_backward(learner, {"theta": learner.theta.grad})
+        with torch.no_grad():
+            learner.theta -= lr * learner.theta.grad
+    si.after_frame(learner, None)
+    si.on_scene_end(learner, SceneInfo("s", "e", 0))
+
+
+def test_si_importance_is_each_parameters_share_of_the_loss_decrease_on_a_quadratic():
+    learner, si = _Quadratic(), SiAddon(si_c=1.0, xi=1e-3)
+    per_parameter = lambda: 0.5 * learner.a * (learner.theta.detach() - learner.c) ** 2  # noqa: E731
+    start = per_parameter()
+    _si_scene(si, learner, steps=4000, lr=5e-4)
+    decrease = start - per_parameter()
+    change = learner.theta.detach()  # from zero
+    # omega_k -> the loss decrease due to theta_k as the steps shrink (here within 0.2 %)
+    omega = si.importance["theta"] * (change**2 + si.xi)
+    torch.testing.assert_close(omega, decrease, rtol=2e-3, atol=1e-12)
+    assert si.importance["theta"][2] == 0  # a parameter the loss ignores is not important
+    torch.testing.assert_close(si.anchor["theta"], learner.theta.detach())
+
+
+def test_si_integrates_the_loss_without_its_own_penalty():
+    learner, si = _Quadratic(), SiAddon(si_c=5.0, xi=1e-3)
+    _si_scene(si, learner, steps=200, lr=1e-2)
+    first_importance = si.importance["theta"].clone()
+    with torch.no_grad():
+        learner.theta.copy_(torch.tensor([-1.0, 1.0, 0.0], dtype=torch.float64))
+    start = 0.5 * learner.a * (learner.theta.detach() - learner.c) ** 2
+    begin = learner.theta.detach().clone()
+
+    def penalty():
+        return si.si_c * (si.importance["theta"] * (learner.theta - si.anchor["theta"]) ** 2).sum()
+
+    _si_scene(si, learner, steps=4000, lr=2e-4, penalty=penalty)
+    decrease = start - 0.5 * learner.a * (learner.theta.detach() - learner.c) ** 2
+    omega = (si.importance["theta"] - first_importance) * (
+        (learner.theta.detach() - begin) ** 2 + si.xi
+    )
+    torch.testing.assert_close(omega, decrease, rtol=5e-3, atol=1e-9)
+
+
+def _learner_and_triplet():
+    torch.manual_seed(0)
+    learner = Learner("network", DepthNet(), PoseNet(), torch.optim.Adam)
+    learner.eval()
+    return learner, SceneTriplets([tiny_scene(seed=3, num_frames=3)])[0]
+
+
+def test_mas_importance_is_zero_for_a_parameter_that_does_not_reach_the_outputs():
+    learner, triplet = _learner_and_triplet()
+    learner.depth_net.register_parameter("unused", nn.Parameter(torch.ones(4)))
+    mas = MasAddon()
+    mas.on_scene_start(learner, SceneInfo("s", "e", 0))
+    mas.after_frame(learner, triplet)
+    mas.on_scene_end(learner, SceneInfo("s", "e", 0))
+    assert torch.equal(mas.importance["depth_net.unused"], torch.zeros(4))
+    decoder = [v for k, v in mas.importance.items() if k.startswith("depth_net.decoder")]
+    pose = [v for k, v in mas.importance.items() if k.startswith("pose_net.decoder")]
+    assert sum(float(v.sum()) for v in decoder) > 0 and sum(float(v.sum()) for v in pose) > 0
+    assert all((v >= 0).all() for v in mas.importance.values())
+    assert all(not k.startswith(("depth_net.encoder", "pose_net.encoder")) for k in mas.importance)
+
+
+def test_distillation_is_zero_at_scene_start_and_grows_as_the_learner_moves():
+    learner, triplet = _learner_and_triplet()
+    distill = DistillAddon(weight=1.0)
+    distill.on_scene_start(learner, SceneInfo("s", "e", 0))
+    loss = SelfSupervisedLoss()
+
+    def distillation() -> float:
+        prediction = forward_triplet(learner.depth_net, learner.pose_net, loss, triplet)
+        return float(distill.extra_loss(learner, triplet, prediction))
+
+    assert distillation() == 0.0
+    with torch.no_grad():
+        for parameter in learner.parameters():
+            if parameter.requires_grad:
+                parameter.add_(0.01)
+    assert distillation() > 0.0
+    state = distill.scene_state_dict()
+    resumed = DistillAddon(weight=1.0)
+    resumed.load_scene_state_dict(learner, state)
+    for key, value in resumed.teacher.state_dict().items():
+        assert torch.equal(value, distill.teacher.state_dict()[key])
