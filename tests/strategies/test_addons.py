@@ -9,17 +9,21 @@ from torch import nn
 
 from continual_slam.buffers import ReplaySample
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.data.types import collate_triplets
 from continual_slam.learning import Learner, forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import ADDONS
 from continual_slam.strategies import SceneInfo
 from continual_slam.strategies.addons import (
+    AGemAddon,
     DistillAddon,
     MasAddon,
     SiAddon,
     StrategyAddon,
 )
+from continual_slam.strategies.addons.agem import project_gradients
+from continual_slam.strategies.addons.ewc import trainable_parameters
 
 # every registered add-on once, on a one-network and on the dual strategy
 COMBINATIONS = [
@@ -28,6 +32,7 @@ COMBINATIONS = [
     "general+network.si",
     "general+network.mas",
     "expert+network.distill",
+    "general+network.agem",
 ]
 ZERO_WEIGHT = {
     "ewc": {"ewc_lambda": 0.0},
@@ -40,7 +45,8 @@ ZERO_WEIGHT = {
 
 def test_every_registered_addon_is_in_the_combinations_and_has_a_zero_weight():
     covered = {combination.split(".")[-1] for combination in COMBINATIONS}
-    assert covered == set(ADDONS.names()) == set(ZERO_WEIGHT)
+    assert covered == set(ADDONS.names())
+    assert set(ZERO_WEIGHT) == covered - {"agem"}  # A-GEM has no weight
 
 
 def _seed_buffer(strategy) -> None:
@@ -72,7 +78,9 @@ def test_state_round_trip_reproduces_the_next_scene_exactly(combination):
         assert all(torch.equal(pa[k], pb[k]) for k in pa), name
 
 
-@pytest.mark.parametrize("combination", COMBINATIONS)
+@pytest.mark.parametrize(
+    "combination", [c for c in COMBINATIONS if c.split(".")[-1] in ZERO_WEIGHT]
+)
 def test_an_addon_of_weight_zero_changes_nothing(combination):
     addon = combination.split(".")[-1]
     bare = _two_scenes(make_strategy(combination.split("+")[0]))
@@ -252,3 +260,33 @@ def test_distillation_is_zero_at_scene_start_and_grows_as_the_learner_moves():
     resumed.load_scene_state_dict(learner, state)
     for key, value in resumed.teacher.state_dict().items():
         assert torch.equal(value, distill.teacher.state_dict()[key])
+
+
+def test_agem_projection_never_opposes_the_reference_and_keeps_agreeing_gradients():
+    generator = torch.Generator().manual_seed(0)
+    for _ in range(50):
+        g = {"a": torch.randn(5, generator=generator), "b": torch.randn(2, 3, generator=generator)}
+        r = {"a": torch.randn(5, generator=generator), "b": torch.randn(2, 3, generator=generator)}
+        projected = project_gradients(g, r)
+        dot = lambda x, y: sum(float((x[n] * y[n]).sum()) for n in x)  # noqa: E731
+        if dot(g, r) >= 0:
+            assert projected is g
+        else:
+            assert abs(dot(projected, r)) < 1e-5  # onto the plane orthogonal to the reference
+
+
+def test_agem_step_does_not_raise_the_replayed_loss_to_first_order():
+    learner, online = _learner_and_triplet()
+    replayed = SceneTriplets([tiny_scene(seed=8, num_frames=3)])[0]
+    agem, loss = AGemAddon(SelfSupervisedLoss()), SelfSupervisedLoss()
+    batch = agem.prepare_batch(learner, collate_triplets([online, replayed]), online)
+    assert batch.batch_size == 1 and torch.equal(batch.target, online.target)
+    parameters = trainable_parameters(learner)
+    online_loss = forward_triplet(learner.depth_net, learner.pose_net, loss, batch).terms.total
+    values = torch.autograd.grad(online_loss, list(parameters.values()))
+    gradients = dict(zip(parameters, values, strict=True))
+    reference = agem.reference_gradients(learner, replayed, list(parameters))
+    projected = agem.after_backward(learner, gradients)
+    change = -sum(float((projected[n] * reference[n]).sum()) for n in projected)
+    norm = sum(float((reference[n] ** 2).sum()) for n in reference)
+    assert change <= 1e-6 * norm  # d(replay loss) along -g: not positive

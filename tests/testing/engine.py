@@ -30,6 +30,8 @@ def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> 
 
 # conf/strategy presets that combine a strategy with add-ons, spelled as make_strategy takes them
 PRESETS = {"ewc": "expert+network.ewc"}
+# what an add-on's YAML fills in from the run's config (`loss: ${loss}`)
+ADDON_ARGUMENTS = {"agem": lambda: {"loss": SelfSupervisedLoss()}}
 
 
 def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> ContinualStrategy:
@@ -39,7 +41,8 @@ def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> Con
     addons: dict[str, dict] = {}
     for spec in attached:
         learner, addon = spec.split(".")
-        addons.setdefault(learner, {})[addon] = ADDONS.get(addon)(**addon_options.get(addon, {}))
+        arguments = ADDON_ARGUMENTS.get(addon, dict)() | addon_options.get(addon, {})
+        addons.setdefault(learner, {})[addon] = ADDONS.get(addon)(**arguments)
     torch.manual_seed(seed)
     cls = STRATEGIES.get(strategy_name)
     if buffer is None and cls.uses_replay:

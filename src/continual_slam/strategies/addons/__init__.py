@@ -4,10 +4,19 @@
 penalty; see `base.StrategyAddon` for the hooks and their order.
 """
 
+from continual_slam.strategies.addons.agem import AGemAddon
 from continual_slam.strategies.addons.base import StrategyAddon
 from continual_slam.strategies.addons.distill import DistillAddon
 from continual_slam.strategies.addons.ewc import EwcAddon, OnlineEwcAddon
 from continual_slam.strategies.addons.mas import MasAddon
 from continual_slam.strategies.addons.si import SiAddon
 
-__all__ = ["DistillAddon", "EwcAddon", "MasAddon", "OnlineEwcAddon", "SiAddon", "StrategyAddon"]
+__all__ = [
+    "AGemAddon",
+    "DistillAddon",
+    "EwcAddon",
+    "MasAddon",
+    "OnlineEwcAddon",
+    "SiAddon",
+    "StrategyAddon",
+]
