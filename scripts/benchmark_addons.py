@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import functools
+import inspect
 import os
 import shlex
 import statistics
@@ -72,12 +73,19 @@ def time_combination(args, scenes: list[ToyScene], replayed, combination) -> lis
     buffer = UnboundedBuffer(seed=0)
     for triplet in replayed:
         buffer.add(ReplaySample.from_triplet(triplet, "earlier"))
+    loss = SelfSupervisedLoss(automask=False)
+    addons = None
+    if addon is not None:
+        addon_cls = ADDONS.get(addon)
+        # what the add-on's YAML takes from the run's config (`loss: ${loss}`)
+        takes_loss = "loss" in inspect.signature(addon_cls).parameters
+        addons = {learner: {addon: addon_cls(loss=loss) if takes_loss else addon_cls()}}
     strategy = cls(
         depth_net=DepthNet(),
         pose_net=PoseNet(),
         optimizer=functools.partial(torch.optim.Adam, lr=1e-4, foreach=True),
         buffer=buffer if cls.uses_replay else None,
-        addons={learner: {addon: ADDONS.get(addon)()}} if addon else None,
+        addons=addons,
     )
     timer = AdaptedFrameIntervals()
 
@@ -94,7 +102,7 @@ def time_combination(args, scenes: list[ToyScene], replayed, combination) -> lis
 
     deployment = Deployment(
         strategy,
-        SelfSupervisedLoss(automask=False),
+        loss,
         OdometryBackend(),
         AdaptationOptions(update_cycles=args.cycles, min_distance_m=0.0),
         trainer=make_trainer,

@@ -7,7 +7,7 @@ import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 from torch import nn
 
-from continual_slam.buffers import ReplaySample
+from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
 from continual_slam.learning import Learner, forward_triplet
@@ -17,6 +17,7 @@ from continual_slam.registry import ADDONS
 from continual_slam.strategies import SceneInfo
 from continual_slam.strategies.addons import (
     AGemAddon,
+    DerAddon,
     DistillAddon,
     MasAddon,
     SiAddon,
@@ -33,6 +34,7 @@ COMBINATIONS = [
     "general+network.mas",
     "expert+network.distill",
     "general+network.agem",
+    "expert+network.der",
 ]
 ZERO_WEIGHT = {
     "ewc": {"ewc_lambda": 0.0},
@@ -46,7 +48,8 @@ ZERO_WEIGHT = {
 def test_every_registered_addon_is_in_the_combinations_and_has_a_zero_weight():
     covered = {combination.split(".")[-1] for combination in COMBINATIONS}
     assert covered == set(ADDONS.names())
-    assert set(ZERO_WEIGHT) == covered - {"agem"}  # A-GEM has no weight
+    # A-GEM has no weight; DER++ at alpha 0 still replays its samples (the loss on them)
+    assert set(ZERO_WEIGHT) == covered - {"agem", "der"}
 
 
 def _seed_buffer(strategy) -> None:
@@ -56,22 +59,28 @@ def _seed_buffer(strategy) -> None:
             strategy.buffer.add(ReplaySample.from_triplet(triplets[index], "earlier"))
 
 
+FRAMES = 4  # two adapted frames per scene: enough to build and use every add-on's state
+
+
 def _two_scenes(strategy):
     """Two scenes (the second one penalised by what the first left); the second's module."""
     _seed_buffer(strategy)
-    run_scene(strategy, tiny_scene(seed=1), index=0)
-    return run_scene(strategy, tiny_scene(seed=2), index=1, seed=7)
+    run_scene(strategy, tiny_scene(seed=1, num_frames=FRAMES), index=0, min_distance_m=0.0)
+    return run_scene(
+        strategy, tiny_scene(seed=2, num_frames=FRAMES), index=1, seed=7, min_distance_m=0.0
+    )
 
 
 @pytest.mark.parametrize("combination", COMBINATIONS)
 def test_state_round_trip_reproduces_the_next_scene_exactly(combination):
     first = make_strategy(combination, seed=0)
     _seed_buffer(first)
-    run_scene(first, tiny_scene(seed=1), index=0)
+    run_scene(first, tiny_scene(seed=1, num_frames=FRAMES), index=0, min_distance_m=0.0)
     second = make_strategy(combination, seed=99)  # other weights, overwritten by the state
     second.load_state_dict(first.state_dict())
-    a = run_scene(first, tiny_scene(seed=2), index=1, seed=7)
-    b = run_scene(second, tiny_scene(seed=2), index=1, seed=7)
+    next_scene = tiny_scene(seed=2, num_frames=FRAMES)
+    a = run_scene(first, next_scene, index=1, seed=7, min_distance_m=0.0)
+    b = run_scene(second, next_scene, index=1, seed=7, min_distance_m=0.0)
     assert (a.slam.trajectory()[1] == b.slam.trajectory()[1]).all()
     for name in first.learners:
         pa, pb = parameters_of(first.learners[name]), parameters_of(second.learners[name])
@@ -290,3 +299,29 @@ def test_agem_step_does_not_raise_the_replayed_loss_to_first_order():
     change = -sum(float((projected[n] * reference[n]).sum()) for n in projected)
     norm = sum(float((reference[n] ** 2).sum()) for n in reference)
     assert change <= 1e-6 * norm  # d(replay loss) along -g: not positive
+
+
+def test_der_stores_the_outputs_it_had_and_penalises_their_drift_when_replayed():
+    learner, online = _learner_and_triplet()
+    der, loss = DerAddon(UnboundedBuffer(seed=0), alpha=1.0), SelfSupervisedLoss()
+    der.on_scene_start(learner, SceneInfo("s", "e", 0))
+
+    def frame() -> float:
+        batch = der.prepare_batch(learner, online, online)
+        prediction = forward_triplet(learner.depth_net, learner.pose_net, loss, batch)
+        drift = float(der.extra_loss(learner, batch, prediction).detach())
+        der.after_frame(learner, online)
+        return drift, batch.batch_size
+
+    assert frame() == (0.0, 1)  # nothing stored yet: the online triplet alone
+    (stored,) = [der.buffer.storage.get(e.key) for e in der.buffer.entries]
+    assert set(stored.outputs) == {"disparity", "translation", "axis_angle"}
+    outputs_bytes = sum(a.nbytes for a in stored.outputs.values())
+    assert der.buffer.nbytes == stored.nbytes > outputs_bytes > 0  # in the byte budget
+    unchanged, size = frame()  # the same weights: only the PNG rounding of the images differs
+    assert size == 2
+    with torch.no_grad():
+        for parameter in trainable_parameters(learner).values():
+            parameter.add_(0.01)
+    moved, _ = frame()
+    assert unchanged < 1e-3 < moved

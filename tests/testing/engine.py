@@ -31,7 +31,10 @@ def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> 
 # conf/strategy presets that combine a strategy with add-ons, spelled as make_strategy takes them
 PRESETS = {"ewc": "expert+network.ewc"}
 # what an add-on's YAML fills in from the run's config (`loss: ${loss}`)
-ADDON_ARGUMENTS = {"agem": lambda: {"loss": SelfSupervisedLoss()}}
+ADDON_ARGUMENTS = {
+    "agem": lambda: {"loss": SelfSupervisedLoss()},
+    "der": lambda: {"buffer": UnboundedBuffer(seed=1)},
+}
 
 
 def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> ContinualStrategy:

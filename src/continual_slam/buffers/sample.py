@@ -41,7 +41,8 @@ class ReplaySample:
 
     images_png: PNG bytes of (earlier, target, later), uint8 RGB; K: (3, 3); distances_m: (2,);
     valid_mask_png: PNG of the target's (1, H, W) mask or None; features: (D,) descriptor for
-    similarity-based policies or None.
+    similarity-based policies or None; outputs: arrays of a network's predictions at storage
+    time by name (DER++, `strategies.addons.der`) or None.
     """
 
     environment: str
@@ -50,6 +51,7 @@ class ReplaySample:
     distances_m: np.ndarray
     valid_mask_png: bytes | None = None
     features: np.ndarray | None = None
+    outputs: dict[str, np.ndarray] | None = None
 
     @classmethod
     def from_triplet(
@@ -91,6 +93,8 @@ class ReplaySample:
             total += len(self.valid_mask_png)
         if self.features is not None:
             total += self.features.nbytes
+        if self.outputs is not None:
+            total += sum(array.nbytes for array in self.outputs.values())
         return total
 
     def to_dict(self) -> dict:
@@ -102,11 +106,14 @@ class ReplaySample:
             "distances_m": torch.from_numpy(self.distances_m),
             "valid_mask_png": self.valid_mask_png,
             "features": None if self.features is None else torch.from_numpy(self.features),
+            "outputs": None
+            if self.outputs is None
+            else {name: torch.from_numpy(a) for name, a in self.outputs.items()},
         }
 
     @classmethod
     def from_dict(cls, data: dict) -> ReplaySample:
-        features = data.get("features")
+        features, outputs = data.get("features"), data.get("outputs")
         return cls(
             environment=str(data["environment"]),
             images_png=tuple(bytes(b) for b in data["images_png"]),
@@ -114,4 +121,7 @@ class ReplaySample:
             distances_m=np.asarray(data["distances_m"], np.float32),
             valid_mask_png=data.get("valid_mask_png"),
             features=None if features is None else np.asarray(features, np.float32),
+            outputs=None
+            if outputs is None
+            else {name: np.asarray(a, np.float32) for name, a in outputs.items()},
         )

@@ -6,6 +6,7 @@ penalty; see `base.StrategyAddon` for the hooks and their order.
 
 from continual_slam.strategies.addons.agem import AGemAddon
 from continual_slam.strategies.addons.base import StrategyAddon
+from continual_slam.strategies.addons.der import DerAddon
 from continual_slam.strategies.addons.distill import DistillAddon
 from continual_slam.strategies.addons.ewc import EwcAddon, OnlineEwcAddon
 from continual_slam.strategies.addons.mas import MasAddon
@@ -13,6 +14,7 @@ from continual_slam.strategies.addons.si import SiAddon
 
 __all__ = [
     "AGemAddon",
+    "DerAddon",
     "DistillAddon",
     "EwcAddon",
     "MasAddon",
