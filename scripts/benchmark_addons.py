@@ -77,9 +77,12 @@ def time_combination(args, scenes: list[ToyScene], replayed, combination) -> lis
     addons = None
     if addon is not None:
         addon_cls = ADDONS.get(addon)
-        # what the add-on's YAML takes from the run's config (`loss: ${loss}`)
-        takes_loss = "loss" in inspect.signature(addon_cls).parameters
-        addons = {learner: {addon: addon_cls(loss=loss) if takes_loss else addon_cls()}}
+        # what a run gives it: the online loss (the config adapter), its own buffer (its YAML)
+        parameters = inspect.signature(addon_cls).parameters
+        arguments = {"loss": loss} if "loss" in parameters else {}
+        if "buffer" in parameters:
+            arguments["buffer"] = UnboundedBuffer(seed=1)
+        addons = {learner: {addon: addon_cls(**arguments)}}
     strategy = cls(
         depth_net=DepthNet(),
         pose_net=PoseNet(),

@@ -24,7 +24,8 @@ from continual_slam.strategies.addons import (
     StrategyAddon,
 )
 from continual_slam.strategies.addons.agem import project_gradients
-from continual_slam.strategies.addons.ewc import trainable_parameters
+from continual_slam.strategies.addons.base import trainable_parameters
+from continual_slam.strategies.addons.mir import interference_scores
 
 # every registered add-on once, on a one-network and on the dual strategy
 COMBINATIONS = [
@@ -35,6 +36,7 @@ COMBINATIONS = [
     "expert+network.distill",
     "general+network.agem",
     "expert+network.der",
+    "general+network.mir",
 ]
 ZERO_WEIGHT = {
     "ewc": {"ewc_lambda": 0.0},
@@ -48,8 +50,8 @@ ZERO_WEIGHT = {
 def test_every_registered_addon_is_in_the_combinations_and_has_a_zero_weight():
     covered = {combination.split(".")[-1] for combination in COMBINATIONS}
     assert covered == set(ADDONS.names())
-    # A-GEM has no weight; DER++ at alpha 0 still replays its samples (the loss on them)
-    assert set(ZERO_WEIGHT) == covered - {"agem", "der"}
+    # A-GEM and MIR have no weight; DER++ at alpha 0 still replays its samples (their loss)
+    assert set(ZERO_WEIGHT) == covered - {"agem", "der", "mir"}
 
 
 def _seed_buffer(strategy) -> None:
@@ -284,21 +286,51 @@ def test_agem_projection_never_opposes_the_reference_and_keeps_agreeing_gradient
             assert abs(dot(projected, r)) < 1e-5  # onto the plane orthogonal to the reference
 
 
-def test_agem_step_does_not_raise_the_replayed_loss_to_first_order():
+def test_agem_backpropagates_the_online_loss_and_projects_against_the_replay_gradient():
     learner, online = _learner_and_triplet()
     replayed = SceneTriplets([tiny_scene(seed=8, num_frames=3)])[0]
-    agem, loss = AGemAddon(SelfSupervisedLoss()), SelfSupervisedLoss()
-    batch = agem.prepare_batch(learner, collate_triplets([online, replayed]), online)
-    assert batch.batch_size == 1 and torch.equal(batch.target, online.target)
+    batch, loss, agem = collate_triplets([online, replayed]), SelfSupervisedLoss(), AGemAddon()
     parameters = trainable_parameters(learner)
-    online_loss = forward_triplet(learner.depth_net, learner.pose_net, loss, batch).terms.total
-    values = torch.autograd.grad(online_loss, list(parameters.values()))
-    gradients = dict(zip(parameters, values, strict=True))
-    reference = agem.reference_gradients(learner, replayed, list(parameters))
-    projected = agem.after_backward(learner, gradients)
-    change = -sum(float((projected[n] * reference[n]).sum()) for n in projected)
-    norm = sum(float((reference[n] ** 2).sum()) for n in reference)
-    assert change <= 1e-6 * norm  # d(replay loss) along -g: not positive
+    prediction = forward_triplet(learner.depth_net, learner.pose_net, loss, batch)
+    total = prediction.terms.total + agem.extra_loss(learner, batch, prediction)
+    per_sample = prediction.terms.total_per_sample
+    torch.testing.assert_close(total, per_sample[0])  # the online triplet's loss alone
+
+    def gradient_of(value):
+        grads = torch.autograd.grad(value, list(parameters.values()), retain_graph=True)
+        return dict(zip(parameters, grads, strict=True))
+
+    online_gradient, replay_gradient = gradient_of(per_sample[0]), gradient_of(per_sample[1])
+    projected = agem.after_backward(learner, gradient_of(total))
+    dot = lambda x, y: sum(float((x[n] * y[n]).sum()) for n in x)  # noqa: E731
+    norm = dot(replay_gradient, replay_gradient)
+    assert dot(projected, replay_gradient) >= -1e-6 * norm  # -g does not raise the replay loss
+    if dot(online_gradient, replay_gradient) >= 0:
+        assert all(torch.allclose(projected[n], online_gradient[n]) for n in projected)
+
+
+def test_mir_replays_the_most_interfered_candidate_and_leaves_the_weights_unchanged():
+    # without the auto-mask the loss has no tie-breaking noise: the scores are deterministic
+    loss = SelfSupervisedLoss(automask=False)
+    strategy = make_strategy("general+network.mir", mir={"candidates": 3, "loss": loss})
+    mir = strategy.addons["network"]["mir"]
+    learner = strategy.learners["network"]
+    _seed_buffer(strategy)  # two triplets of "earlier"
+    strategy.run_scene_start(SceneInfo("s", "now", 0))
+    online = SceneTriplets([tiny_scene(seed=3, num_frames=3)])[0]
+    before = parameters_of(learner)
+    generator_state = mir.generator.get_state()
+    batch = mir.prepare_batch(learner, strategy.prepare_batch(learner, online), online)
+    assert batch.batch_size == 2 and torch.equal(batch.target[:1], online.target)
+    after = parameters_of(learner)
+    assert all(torch.equal(before[k], after[k]) for k in before)  # the virtual step undone
+    mir.generator.set_state(generator_state)  # the same draws again, scored here
+    drawn = [s.to_triplet() for s in strategy.buffer.sample(3, "earlier", mir.generator)]
+    scores = interference_scores(learner, mir.loss, online, collate_triplets(drawn), mir.virtual_lr)
+    assert torch.equal(batch.target[1:], drawn[int(scores.argmax())].target)
+    # a candidate that is the online triplet itself: the virtual step lowers its loss
+    itself = interference_scores(learner, mir.loss, online, online, virtual_lr=1e-3)
+    assert float(itself[0]) < 0
 
 
 def test_der_stores_the_outputs_it_had_and_penalises_their_drift_when_replayed():

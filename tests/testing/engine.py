@@ -30,10 +30,10 @@ def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> 
 
 # conf/strategy presets that combine a strategy with add-ons, spelled as make_strategy takes them
 PRESETS = {"ewc": "expert+network.ewc"}
-# what an add-on's YAML fills in from the run's config (`loss: ${loss}`)
+# what the run gives an add-on: its YAML's `buffer: ${buffer}`, the config adapter's `loss`
 ADDON_ARGUMENTS = {
-    "agem": lambda: {"loss": SelfSupervisedLoss()},
     "der": lambda: {"buffer": UnboundedBuffer(seed=1)},
+    "mir": lambda: {"loss": SelfSupervisedLoss()},
 }
 
 

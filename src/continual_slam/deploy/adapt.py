@@ -8,14 +8,15 @@ scene, resumable); `init_state=PATH` starts from another run's state folder inst
 
 from __future__ import annotations
 
+import inspect
 import logging
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import lightning as L
-from hydra.utils import instantiate
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from hydra.utils import get_class, instantiate
+from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from continual_slam.deploy.build import build_loggers, build_networks, build_trainer
 from continual_slam.deploy.config_schema import adaptation_options
@@ -31,6 +32,7 @@ from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.run_state import load_run_state
 from continual_slam.strategies import ContinualStrategy
+from continual_slam.strategies.addons import StrategyAddon
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +42,10 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
     factory and (if it replays) buffer."""
     options = adaptation_options(cfg)
     depth_net, pose_net = build_networks(cfg.model if model_cfg is None else model_cfg)
-    strategy_factory = instantiate(cfg.strategy)
+    strategy_cfg = cfg.strategy.copy()
+    with open_dict(strategy_cfg):
+        addons_cfg = strategy_cfg.pop("addons", None) or {}
+    strategy_factory = instantiate(strategy_cfg)
     buffer = instantiate(cfg.buffer) if strategy_factory.func.uses_replay else None
     return strategy_factory(
         depth_net=depth_net,
@@ -48,7 +53,20 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
         optimizer=instantiate(options.optimizer),
         buffer=buffer,
         freeze_encoders=options.freeze_encoders,
+        addons=build_addons(addons_cfg, cfg),
     )
+
+
+def build_addons(addons_cfg: DictConfig, cfg: DictConfig) -> dict[str, dict[str, StrategyAddon]]:
+    """`strategy.addons` ({learner: {name: config}}) built; an add-on whose constructor takes a
+    `loss` gets the online updates' loss (`build_adaptation_loss`)."""
+    addons: dict[str, dict[str, StrategyAddon]] = {}
+    for learner, by_name in addons_cfg.items():
+        for name, node in by_name.items():
+            takes_loss = "loss" in inspect.signature(get_class(node._target_)).parameters
+            extra = {"loss": build_adaptation_loss(cfg)} if takes_loss else {}
+            addons.setdefault(str(learner), {})[str(name)] = instantiate(node, **extra)
+    return addons
 
 
 def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None) -> Path:

@@ -215,6 +215,9 @@ class ContinualStrategy(ABC):
                 )
             if by_name:
                 checked[str(learner_name)] = {str(k): v for k, v in by_name.items()}
+        for learner_name, by_name in checked.items():
+            for addon in by_name.values():
+                addon.on_attach(self, self.learners[learner_name])
         return checked
 
     # --- helpers for subclasses ---------------------------------------------------------------

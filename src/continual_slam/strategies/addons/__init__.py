@@ -5,11 +5,12 @@ penalty; see `base.StrategyAddon` for the hooks and their order.
 """
 
 from continual_slam.strategies.addons.agem import AGemAddon
-from continual_slam.strategies.addons.base import StrategyAddon
+from continual_slam.strategies.addons.base import StrategyAddon, trainable_parameters
 from continual_slam.strategies.addons.der import DerAddon
 from continual_slam.strategies.addons.distill import DistillAddon
 from continual_slam.strategies.addons.ewc import EwcAddon, OnlineEwcAddon
 from continual_slam.strategies.addons.mas import MasAddon
+from continual_slam.strategies.addons.mir import MirAddon
 from continual_slam.strategies.addons.si import SiAddon
 
 __all__ = [
@@ -18,7 +19,9 @@ __all__ = [
     "DistillAddon",
     "EwcAddon",
     "MasAddon",
+    "MirAddon",
     "OnlineEwcAddon",
     "SiAddon",
     "StrategyAddon",
+    "trainable_parameters",
 ]

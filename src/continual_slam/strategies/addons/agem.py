@@ -1,13 +1,15 @@
 """Averaged gradient episodic memory, A-GEM (Chaudhry et al. 2019), with the photometric loss.
 
 The learner adapts on the online triplet alone; the replayed triplets of its batch (those a
-replaying strategy such as `general` puts after the online one) only constrain the step. After
-each backward pass the reference gradient g_ref of the self-supervised loss on the replayed
-triplets is computed (one more forward and backward pass), and the online gradient g becomes
+replaying strategy such as `general` puts after the online one) only constrain the step. In each
+update cycle the reference gradient g_ref of the self-supervised loss on the replayed triplets
+is taken from the same forward pass (its per-sample losses; one more backward pass), the loss
+that is back-propagated becomes the online triplet's alone, and its gradient g becomes
     g <- g - (g . g_ref / g_ref . g_ref) g_ref     where g . g_ref < 0,
-so that, to first order, the step does not increase the loss on the replayed triplets; a
-gradient that agrees with g_ref is kept. The dot products run over all adapting parameters
-together. Without replayed triplets (the first scene) the gradient is left as it is.
+so that, to first order, a step along -g does not increase the loss on the replayed triplets
+(the optimiser, Adam by default, steps on the projected gradient); a gradient that agrees with
+g_ref is kept. The dot products run over all adapting parameters
+together. Without replayed triplets (the first scene) nothing changes.
 """
 
 from __future__ import annotations
@@ -16,11 +18,9 @@ import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
-from continual_slam.learning import Learner, forward_triplet
-from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.learning import Learner, TripletPrediction
 from continual_slam.registry import ADDONS
-from continual_slam.strategies.addons.base import StrategyAddon
-from continual_slam.strategies.addons.ewc import trainable_parameters
+from continual_slam.strategies.addons.base import StrategyAddon, trainable_parameters
 
 
 def project_gradients(
@@ -38,53 +38,39 @@ def project_gradients(
     return {n: gradients[n] - scale * reference[n] for n in gradients}
 
 
-def _slice(batch: Triplet, start: int, stop: int | None = None) -> Triplet:
-    return Triplet(
-        earlier=batch.earlier[start:stop],
-        target=batch.target[start:stop],
-        later=batch.later[start:stop],
-        K=batch.K[start:stop],
-        distances_m=batch.distances_m[start:stop],
-        valid_mask=None if batch.valid_mask is None else batch.valid_mask[start:stop],
-    )
-
-
 @ADDONS.register("agem")
 class AGemAddon(StrategyAddon):
-    """A-GEM (Chaudhry et al. 2019): online gradients projected not to raise the replay loss.
-    loss: the self-supervised loss of the run (in Hydra: `loss: ${loss}`)."""
+    """A-GEM (Chaudhry et al. 2019): online gradients projected not to raise the replay loss."""
 
-    def __init__(self, loss: SelfSupervisedLoss) -> None:
-        self.loss = loss
-        self._reference_batch: Triplet | None = None
+    def __init__(self) -> None:
+        self._reference: dict[str, Tensor] | None = None
         self.projections = 0  # steps whose gradient was projected, over the run
 
-    def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
-        self._reference_batch = _slice(batch, 1) if batch.batch_size > 1 else None
-        return _slice(batch, 0, 1)
+    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
+        """Takes g_ref from the replayed samples' losses and returns what turns the batch's
+        mean loss into the online triplet's: L_online - L_batch."""
+        per_sample = prediction.terms.total_per_sample
+        self._reference = None
+        if batch.batch_size < 2:
+            return per_sample.new_zeros(())
+        parameters = trainable_parameters(learner)
+        replay_gradients = torch.autograd.grad(
+            per_sample[1:].mean(), list(parameters.values()), retain_graph=True, allow_unused=True
+        )
+        self._reference = {
+            n: torch.zeros_like(p) if g is None else g
+            for (n, p), g in zip(parameters.items(), replay_gradients, strict=True)
+        }
+        return per_sample[0] - prediction.terms.total
 
     def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
-        if self._reference_batch is None:
+        if self._reference is None:
             return gradients
-        reference = self.reference_gradients(learner, self._reference_batch, list(gradients))
+        reference = {n: self._reference[n] for n in gradients}
+        self._reference = None
         projected = project_gradients(gradients, reference)
         self.projections += projected is not gradients
         return projected
-
-    def reference_gradients(
-        self, learner: Learner, batch: Triplet, names: list[str]
-    ) -> dict[str, Tensor]:
-        """The gradient of the self-supervised loss on `batch` for the parameters `names`."""
-        parameters = trainable_parameters(learner)
-        with torch.enable_grad():
-            prediction = forward_triplet(learner.depth_net, learner.pose_net, self.loss, batch)
-            gradients = torch.autograd.grad(
-                prediction.terms.total, [parameters[n] for n in names], allow_unused=True
-            )
-        return {
-            n: torch.zeros_like(parameters[n]) if g is None else g
-            for n, g in zip(names, gradients, strict=True)
-        }
 
     def state_dict(self) -> dict:
         return {"projections": self.projections}

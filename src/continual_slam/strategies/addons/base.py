@@ -12,7 +12,8 @@ learner's add-ons run in their listed order, and each passes its result on by re
     after_frame(learner, online)                          after the strategy's
     on_scene_end(learner, scene)                          before the strategy's
 
-An add-on never changes the strategy or the learner itself (its gradients go back by return
+`on_attach(strategy, learner)` runs once when the strategy takes the add-on. An add-on never
+changes the strategy or the learner itself (its gradients go back by return
 value); what it keeps is its own, saved under its name in the strategy's state (`state_dict`,
 between scenes) and in-scene checkpoints (`scene_state_dict`, built at scene start).
 """
@@ -26,8 +27,17 @@ from continual_slam.learning import Learner, TripletPrediction
 from continual_slam.strategies.base import SceneInfo
 
 
+def trainable_parameters(learner: Learner) -> dict[str, Tensor]:
+    """The learner's adapting parameters by name (the frozen encoders left out)."""
+    return {n: p for n, p in learner.named_parameters() if p.requires_grad}
+
+
 class StrategyAddon:
     """Base class of add-ons; every hook defaults to doing nothing (see the module docstring)."""
+
+    def on_attach(self, strategy, learner: Learner) -> None:
+        """Once, when the strategy takes the add-on for `learner`: what it may read of the
+        strategy (e.g. its replay buffer), or a ValueError if it cannot work with it."""
 
     def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
         """The learner's weights are those of the scene's start (after the strategy's hook)."""

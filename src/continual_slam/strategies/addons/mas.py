@@ -17,11 +17,11 @@ import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
-from continual_slam.learning import Learner, TripletPrediction
+from continual_slam.learning import Learner
 from continual_slam.registry import ADDONS
-from continual_slam.strategies.addons.base import StrategyAddon
-from continual_slam.strategies.addons.ewc import trainable_parameters
+from continual_slam.strategies.addons.base import trainable_parameters
 from continual_slam.strategies.addons.outputs import learner_outputs
+from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon
 from continual_slam.strategies.base import SceneInfo
 
 
@@ -39,16 +39,15 @@ def output_sensitivity(learner: Learner, online: Triplet) -> dict[str, Tensor]:
 
 
 @ADDONS.register("mas")
-class MasAddon(StrategyAddon):
+class MasAddon(QuadraticPenaltyAddon):
     """Memory aware synapses (Aljundi et al. 2018): importance from the outputs' sensitivity.
     mas_lambda: the penalty's weight."""
 
     def __init__(self, mas_lambda: float = 1.0) -> None:
         if mas_lambda < 0:
             raise ValueError("mas_lambda must be >= 0")
+        super().__init__(weight=mas_lambda)
         self.mas_lambda = mas_lambda
-        self.importance: dict[str, Tensor] = {}
-        self.anchor: dict[str, Tensor] = {}
         self._scene_sum: dict[str, Tensor] = {}
         self._scene_frames = 0
 
@@ -56,36 +55,15 @@ class MasAddon(StrategyAddon):
         self._scene_sum = {n: torch.zeros_like(p) for n, p in trainable_parameters(learner).items()}
         self._scene_frames = 0
 
-    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
-        penalty = prediction.terms.total.new_zeros(())
-        if not self.importance or self.mas_lambda == 0:
-            return penalty
-        for name, parameter in trainable_parameters(learner).items():
-            penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
-        return self.mas_lambda * penalty
-
     def after_frame(self, learner: Learner, online: Triplet) -> None:
         for name, sensitivity in output_sensitivity(learner, online).items():
             self._scene_sum[name] += sensitivity
         self._scene_frames += 1
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
-        if not self._scene_frames:
-            return
-        for name, parameter in trainable_parameters(learner).items():
-            scene_importance = self._scene_sum[name] / self._scene_frames
-            previous = self.importance.get(name)
-            self.importance[name] = (
-                scene_importance if previous is None else previous + scene_importance
-            )
-            self.anchor[name] = parameter.detach().clone()
-
-    def state_dict(self) -> dict:
-        return {"importance": dict(self.importance), "anchor": dict(self.anchor)}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.importance = {k: v.clone() for k, v in state["importance"].items()}
-        self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
+        if self._scene_frames:
+            frames = self._scene_frames
+            self.consolidate(learner, {n: s / frames for n, s in self._scene_sum.items()})
 
     def scene_state_dict(self) -> dict:
         return {

@@ -17,25 +17,24 @@ import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
-from continual_slam.learning import Learner, TripletPrediction
+from continual_slam.learning import Learner
 from continual_slam.registry import ADDONS
-from continual_slam.strategies.addons.base import StrategyAddon
-from continual_slam.strategies.addons.ewc import trainable_parameters
+from continual_slam.strategies.addons.base import trainable_parameters
+from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon
 from continual_slam.strategies.base import SceneInfo
 
 
 @ADDONS.register("si")
-class SiAddon(StrategyAddon):
+class SiAddon(QuadraticPenaltyAddon):
     """Synaptic intelligence (Zenke et al. 2017): importance from the loss's path integral.
     si_c: the penalty's weight c; xi: the damping of the importance's denominator."""
 
     def __init__(self, si_c: float = 1.0, xi: float = 1e-3) -> None:
         if si_c < 0 or xi <= 0:
             raise ValueError("si_c must be >= 0 and xi > 0")
+        super().__init__(weight=si_c)
         self.si_c = si_c
         self.xi = xi
-        self.importance: dict[str, Tensor] = {}  # Omega
-        self.anchor: dict[str, Tensor] = {}  # theta*
         self._path: dict[str, Tensor] = {}  # omega of this scene
         self._scene_start: dict[str, Tensor] = {}
         self._pending: tuple[dict[str, Tensor], dict[str, Tensor]] | None = None
@@ -46,24 +45,13 @@ class SiAddon(StrategyAddon):
         self._scene_start = {n: p.detach().clone() for n, p in parameters.items()}
         self._pending = None
 
-    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
-        penalty = prediction.terms.total.new_zeros(())
-        if not self.importance or self.si_c == 0:
-            return penalty
-        for name, parameter in trainable_parameters(learner).items():
-            penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
-        return self.si_c * penalty
-
     def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
         self._integrate(learner)  # the previous step's change is known now
         parameters = trainable_parameters(learner)
-        loss_gradients = {}
-        for name, gradient in gradients.items():
-            gradient = gradient.detach()
-            if self.importance and self.si_c != 0:
-                own = 2 * self.si_c * self.importance[name] * (parameters[name] - self.anchor[name])
-                gradient = gradient - own.detach()
-            loss_gradients[name] = gradient.clone()
+        loss_gradients = {
+            name: (gradient.detach() - self.penalty_gradient(name, parameters[name])).clone()
+            for name, gradient in gradients.items()
+        }
         before = {name: parameters[name].detach().clone() for name in gradients}
         self._pending = (loss_gradients, before)
         return gradients
@@ -73,14 +61,11 @@ class SiAddon(StrategyAddon):
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
         self._integrate(learner)
-        for name, parameter in trainable_parameters(learner).items():
-            change = parameter.detach() - self._scene_start[name]
-            scene_importance = self._path[name] / (change**2 + self.xi)
-            previous = self.importance.get(name)
-            self.importance[name] = (
-                scene_importance if previous is None else previous + scene_importance
-            )
-            self.anchor[name] = parameter.detach().clone()
+        scene_importance = {
+            name: self._path[name] / ((parameter.detach() - self._scene_start[name]) ** 2 + self.xi)
+            for name, parameter in trainable_parameters(learner).items()
+        }
+        self.consolidate(learner, scene_importance)
 
     def _integrate(self, learner: Learner) -> None:
         """Add the last recorded step to omega: -g * (theta now - theta before the step)."""
@@ -91,13 +76,6 @@ class SiAddon(StrategyAddon):
         for name, gradient in loss_gradients.items():
             self._path[name] -= gradient * (parameters[name].detach() - before[name])
         self._pending = None
-
-    def state_dict(self) -> dict:
-        return {"importance": dict(self.importance), "anchor": dict(self.anchor)}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.importance = {k: v.clone() for k, v in state["importance"].items()}
-        self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
 
     def scene_state_dict(self) -> dict:
         pending = None

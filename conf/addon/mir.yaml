@@ -1,0 +1,9 @@
+# Maximally interfered retrieval (Aljundi et al. 2019) on a replaying learner: per earlier
+# environment, of `candidates` stored triplets the one whose loss a virtual step on the online
+# triplet raises most is replayed (one more forward and backward pass, and two forward passes
+# over the candidates, per frame).
+#   python train.py strategy=general +addon@strategy.addons.network.mir=mir
+_target_: continual_slam.strategies.addons.MirAddon
+candidates: 3               # stored triplets drawn per earlier environment
+virtual_lr: 1.0e-4          # size of the virtual gradient step
+seed: 0                     # the draws' random generator

@@ -1,0 +1,56 @@
+"""The importance-weighted pull towards earlier weights that EWC, SI and MAS share.
+
+    L = weight * sum_k Omega_k (theta_k - theta*_k)^2
+over the learner's adapting parameters. At each scene end the scene's importance is merged,
+Omega <- decay * Omega + Omega_scene, and theta* becomes the current weights; before the first
+scene end the penalty is zero. The methods differ in how they estimate Omega_scene.
+"""
+
+from __future__ import annotations
+
+from torch import Tensor
+
+from continual_slam.data.types import Triplet
+from continual_slam.learning import Learner, TripletPrediction
+from continual_slam.strategies.addons.base import StrategyAddon, trainable_parameters
+
+
+class QuadraticPenaltyAddon(StrategyAddon):
+    """Base of EWC, SI and MAS: `weight` and `decay` as in the module docstring; subclasses
+    call `consolidate` with their scene importance at the scene end."""
+
+    def __init__(self, weight: float, decay: float = 1.0) -> None:
+        self.weight = weight
+        self.decay = decay
+        self.importance: dict[str, Tensor] = {}  # Omega
+        self.anchor: dict[str, Tensor] = {}  # theta*
+
+    def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
+        penalty = prediction.terms.total.new_zeros(())
+        if not self.importance or self.weight == 0:
+            return penalty
+        for name, parameter in trainable_parameters(learner).items():
+            penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
+        return self.weight * penalty
+
+    def penalty_gradient(self, name: str, parameter: Tensor) -> Tensor:
+        """d L / d theta of the parameter `name`: 2 weight Omega (theta - theta*) (zero before
+        the first scene end)."""
+        if not self.importance or self.weight == 0:
+            return parameter.detach() * 0
+        return (2 * self.weight * self.importance[name] * (parameter - self.anchor[name])).detach()
+
+    def consolidate(self, learner: Learner, scene_importance: dict[str, Tensor]) -> None:
+        """Omega <- decay * Omega + scene_importance; theta* <- the learner's weights now."""
+        for name, parameter in trainable_parameters(learner).items():
+            previous = self.importance.get(name)
+            merged = scene_importance[name]
+            self.importance[name] = merged if previous is None else self.decay * previous + merged
+            self.anchor[name] = parameter.detach().clone()
+
+    def state_dict(self) -> dict:
+        return {"importance": dict(self.importance), "anchor": dict(self.anchor)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.importance = {k: v.clone() for k, v in state["importance"].items()}
+        self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
