@@ -24,11 +24,13 @@ import shlex
 import statistics
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import lightning as L
 import torch
 
+from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
@@ -49,21 +51,6 @@ def combinations() -> list[tuple[str, str, str | None]]:
 
 def label(strategy: str, learner: str, addon: str | None) -> str:
     return strategy if addon is None else f"{strategy} + {addon} ({learner})"
-
-
-class AdaptedFrameIntervals(L.Callback):
-    """Seconds from the end of one adapted training step to the end of the next."""
-
-    def __init__(self) -> None:
-        self.seconds: list[float] = []
-        self._last_end: float | None = None
-
-    def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
-        now = time.perf_counter()
-        if module.frame_records[-1].losses:
-            if self._last_end is not None:
-                self.seconds.append(now - self._last_end)
-            self._last_end = now
 
 
 def time_combination(args, scenes: list[ToyScene], replayed, combination) -> list[float]:
@@ -90,30 +77,16 @@ def time_combination(args, scenes: list[ToyScene], replayed, combination) -> lis
         buffer=buffer if cls.uses_replay else None,
         addons=addons,
     )
-    timer = AdaptedFrameIntervals()
-
-    def make_trainer(_label: str) -> L.Trainer:
-        return L.Trainer(
-            accelerator="cpu",
-            max_epochs=1,
-            logger=False,
-            callbacks=[timer],
-            enable_checkpointing=False,
-            enable_progress_bar=False,
-            enable_model_summary=False,
-        )
-
     deployment = Deployment(
         strategy,
         loss,
         OdometryBackend(),
         AdaptationOptions(update_cycles=args.cycles, min_distance_m=0.0),
-        trainer=make_trainer,
+        trainer=timing_trainer(AdaptedFrameIntervals()),  # the first scene: not timed
     )
     adapt_scene(deployment, scenes[0], 0)
-    timer.seconds.clear()
-    timer._last_end = None
-    adapt_scene(deployment, scenes[1], 1)
+    timer = AdaptedFrameIntervals()
+    adapt_scene(replace(deployment, trainer=timing_trainer(timer)), scenes[1], 1)
     return timer.seconds[args.warmup :]
 
 
@@ -128,7 +101,7 @@ def main() -> None:
     parser.add_argument("--table", type=Path, help="also write DIR/table.json for the docs")
     args = parser.parse_args()
     started = time.perf_counter()
-    frames = 3 + args.warmup + args.frames  # the first adapted frame has no interval
+    frames = 2 + args.warmup + args.frames  # frames 1 and 2 have no triplet
     size = {"height": args.height, "width": args.width}
     scenes = [ToyScene(num_frames=4, seed=2, **size), ToyScene(num_frames=frames, seed=0, **size)]
     earlier = ToyScene(num_frames=4, seed=1, environment="earlier", **size)

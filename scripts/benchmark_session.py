@@ -31,6 +31,7 @@ import lightning as L
 import numpy as np
 import torch
 
+from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
@@ -61,36 +62,9 @@ def _deployment(args: argparse.Namespace, trainer=None) -> Deployment:
     )
 
 
-class FrameIntervals(L.Callback):
-    """Seconds from the end of one training step to the end of the next, for adapted frames."""
-
-    def __init__(self) -> None:
-        self.seconds: list[float] = []
-        self._last_end: float | None = None
-
-    def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
-        now = time.perf_counter()
-        adapted = bool(module.frame_records[-1].losses)
-        if adapted and self._last_end is not None:
-            self.seconds.append(now - self._last_end)
-        self._last_end = now
-
-
 def _batch_seconds(args: argparse.Namespace, scene: ToyScene) -> list[float]:
-    timer = FrameIntervals()
-
-    def make_trainer(label: str) -> L.Trainer:
-        return L.Trainer(
-            accelerator="cpu",
-            max_epochs=1,
-            logger=False,
-            callbacks=[timer],
-            enable_checkpointing=False,
-            enable_progress_bar=False,
-            enable_model_summary=False,
-        )
-
-    adapt_scene(_deployment(args, make_trainer), scene)
+    timer = AdaptedFrameIntervals()
+    adapt_scene(_deployment(args, timing_trainer(timer)), scene)
     return timer.seconds[args.warmup :]
 
 

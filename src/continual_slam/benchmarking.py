@@ -85,6 +85,39 @@ class FrameTimer(L.Callback):
             self.seconds.append(elapsed)
 
 
+class AdaptedFrameIntervals(L.Callback):
+    """Seconds from the end of the previous training step to the end of each adapted one (a
+    frame that ran update cycles): the step, Lightning's work around it and reading the frame."""
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+        self._last_end: float | None = None
+
+    def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
+        now = time.perf_counter()
+        if module.frame_records[-1].losses and self._last_end is not None:
+            self.seconds.append(now - self._last_end)
+        self._last_end = now
+
+
+def timing_trainer(callback: L.Callback):
+    """A TrainerFactory of plain CPU Trainers (no logger, checkpoints or progress bar) that
+    carry `callback`, for the benchmarks' batch-job runs."""
+
+    def make(label: str) -> L.Trainer:
+        return L.Trainer(
+            accelerator="cpu",
+            max_epochs=1,
+            logger=False,
+            callbacks=[callback],
+            enable_checkpointing=False,
+            enable_progress_bar=False,
+            enable_model_summary=False,
+        )
+
+    return make
+
+
 def _synchronize(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)

@@ -32,6 +32,9 @@ from continual_slam.evaluation.frame_diagnostics import (
 )
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
+# one pytest-xdist worker runs the whole module: its module fixture runs a scene, once
+pytestmark = pytest.mark.xdist_group("test_frame_diagnostics")
+
 
 class SceneWithKnownSkips:
     """An 8-frame toy scene whose frame 2 cannot be decoded, frame 4 repeats frame 3's

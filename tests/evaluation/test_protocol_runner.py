@@ -22,6 +22,9 @@ from continual_slam.evaluation.protocol.replicates import replicates
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 
+# one pytest-xdist worker runs the whole module: its module fixture runs a protocol (2 min)
+pytestmark = pytest.mark.xdist_group("test_protocol_runner")
+
 TINY = [
     "logger=none",
     "dataset=toy",

@@ -15,6 +15,9 @@ from continual_slam.synthetic.dataset import SyntheticSceneDataset, default_cach
 from continual_slam.synthetic.scene import SyntheticScene
 from continual_slam.synthetic.writer import MANIFEST_NAME, OutputFolderError, write_kitti_scene
 
+# one pytest-xdist worker runs the whole module: its module fixtures render scenes, once
+pytestmark = pytest.mark.xdist_group("test_writer_and_dataset")
+
 FRAMES, HEIGHT, WIDTH = 12, 24, 80
 
 
