@@ -61,7 +61,15 @@ def test_pretrain_composes_with_every_option(group):
 
 
 #: conf/strategy presets: a registered strategy combined with add-ons, under a name of its own
-STRATEGY_PRESETS = {"ewc": "expert"}
+STRATEGY_PRESETS = {
+    "ewc": "expert",
+    "dual_ewc": "dual",
+    "general_si": "general",
+    "general_mas": "general",
+    "general_agem": "general",
+    "general_der": "general",
+    "expert_distill": "expert",
+}
 
 
 @pytest.mark.parametrize("kind, group", sorted(REGISTRY_GROUPS.items()))
@@ -101,3 +109,18 @@ def test_train_py_prints_the_composed_job_config(repo_root, tmp_path):
     assert printed["task"] == "adapt"
     assert printed["loss"]["_target_"] == "continual_slam.losses.SelfSupervisedLoss"
     assert set(REGISTRY_GROUPS.values()) <= set(printed)
+
+
+@pytest.mark.parametrize("preset", sorted(STRATEGY_PRESETS))
+def test_a_strategy_preset_builds_its_strategy_with_its_addons(preset):
+    from tests.testing.engine import PRESETS
+
+    from continual_slam.deploy.adapt import build_strategy
+
+    strategy = build_strategy(compose_config("train", [f"strategy={preset}"]))
+    _, *attached = PRESETS[preset].split("+")
+    expected = {}
+    for spec in attached:
+        learner, addon = spec.split(".")
+        expected.setdefault(learner, []).append(addon)
+    assert {k: list(v) for k, v in strategy.addons.items()} == expected

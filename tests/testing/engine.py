@@ -29,7 +29,15 @@ def tiny_scene(seed: int = 0, environment: str = "toy", num_frames: int = 6) -> 
 
 
 # conf/strategy presets that combine a strategy with add-ons, spelled as make_strategy takes them
-PRESETS = {"ewc": "expert+network.ewc"}
+PRESETS = {
+    "ewc": "expert+network.ewc",
+    "dual_ewc": "dual+generalizer.ewc",
+    "general_si": "general+network.si",
+    "general_mas": "general+network.mas",
+    "general_agem": "general+network.agem",
+    "general_der": "general+network.der",
+    "expert_distill": "expert+network.distill",
+}
 # what the run gives an add-on: its YAML's `buffer: ${buffer}`, the config adapter's `loss`
 ADDON_ARGUMENTS = {
     "der": lambda: {"buffer": UnboundedBuffer(seed=1)},
