@@ -302,7 +302,7 @@ class ContinualSLAM:
             adapted=bool(record.losses),
             T_world_cam=T_world_cam,
             T_prev_cur=T_prev_cur,
-            depth_m=None if depth is None else depth.numpy(),
+            depth_m=None if depth is None else depth.numpy().copy(),  # the caller's own
             depth_frame_index=depth_frame_index,
             loop_closed=loop_closed,
             seconds=time.perf_counter() - started,

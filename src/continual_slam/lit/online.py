@@ -372,7 +372,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 if not np.isfinite(T_prev_cur).all():  # the last pass was a skipped fault
                     T_prev_cur = None
                 median_depth_m = _median(prediction.depth.depth[0])
-                depth = (int(frames[1]), prediction.depth.depth[0, 0].detach().cpu().clone())
+                depth = (int(frames[1]), prediction.depth.depth[0, 0].detach().cpu())
             losses[learner.name] = CycleLosses(
                 float(first_losses[learner.name]), float(loss.detach())
             )

@@ -15,22 +15,10 @@ import torch
 import torch.nn.functional as F
 from continual_slam.data.types import Triplet
 from continual_slam.learning import Learner, TripletPrediction, clone_networks
-from continual_slam.networks import DepthNet, DepthOutput, PoseNet, PoseOutput
+from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.strategies import ContinualStrategy, SceneInfo
+from continual_slam.strategies.addons.outputs import NetworkOutputs, network_outputs
 from torch import Tensor, nn
-
-Outputs = tuple[Tensor, Tensor, Tensor]
-
-
-def distilled_outputs(
-    depth: DepthOutput, pose_earlier_target: PoseOutput, pose_target_later: PoseOutput
-) -> Outputs:
-    """(B, 1, H, W) scale-0 disparity, (B, 2, 3) translations and (B, 2, 3) axis-angles."""
-    return (
-        depth.disparities[0],
-        torch.stack([pose_earlier_target.translation, pose_target_later.translation], dim=1),
-        torch.stack([pose_earlier_target.axis_angle, pose_target_later.axis_angle], dim=1),
-    )
 
 
 class LwfStrategy(ContinualStrategy):
@@ -42,7 +30,7 @@ class LwfStrategy(ContinualStrategy):
             raise ValueError(f"distillation_weight must be >= 0, got {distillation_weight}")
         self.distillation_weight = distillation_weight
         self.teacher: nn.ModuleDict | None = None
-        self._cached: tuple[Triplet, Outputs] | None = None
+        self._cached: tuple[Triplet, NetworkOutputs] | None = None
 
     def build_learners(self, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Learner]:
         return {"network": self.make_learner("network", depth_net, pose_net)}
@@ -76,14 +64,14 @@ class LwfStrategy(ContinualStrategy):
             raise RuntimeError("LwfStrategy.extra_loss runs inside a scene (after on_scene_start)")
         if self.distillation_weight == 0:
             return prediction.terms.total.new_zeros(())
-        student = distilled_outputs(
+        student = network_outputs(
             prediction.depth, prediction.pose_earlier_target, prediction.pose_target_later
         )
         teacher = self._teacher_outputs(batch)
         terms = torch.stack([F.l1_loss(s, t) for s, t in zip(student, teacher, strict=True)])
         return self.distillation_weight * terms.sum()
 
-    def _teacher_outputs(self, batch: Triplet) -> Outputs:
+    def _teacher_outputs(self, batch: Triplet) -> NetworkOutputs:
         # The update cycles of a frame share one batch object and the teacher never changes
         # within a scene, so one teacher pass per frame suffices; holding the batch keeps the
         # identity check sound.
@@ -91,7 +79,7 @@ class LwfStrategy(ContinualStrategy):
             assert self.teacher is not None
             depth_net, pose_net = self.teacher["depth_net"], self.teacher["pose_net"]
             with torch.no_grad():
-                outputs = distilled_outputs(
+                outputs = network_outputs(
                     depth_net(batch.target),
                     pose_net(batch.earlier, batch.target),
                     pose_net(batch.target, batch.later),

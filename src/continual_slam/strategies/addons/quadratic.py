@@ -27,17 +27,20 @@ class QuadraticPenaltyAddon(StrategyAddon):
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         penalty = prediction.terms.total.new_zeros(())
-        if not self.importance or self.weight == 0:
+        if not self.penalty_active:
             return penalty
         for name, parameter in trainable_parameters(learner).items():
             penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
         return self.weight * penalty
 
+    @property
+    def penalty_active(self) -> bool:
+        """Whether the penalty is non-zero: after the first scene end, with a weight."""
+        return bool(self.importance) and self.weight != 0
+
     def penalty_gradient(self, name: str, parameter: Tensor) -> Tensor:
-        """d L / d theta of the parameter `name`: 2 weight Omega (theta - theta*) (zero before
-        the first scene end)."""
-        if not self.importance or self.weight == 0:
-            return parameter.detach() * 0
+        """d L / d theta of the parameter `name`, 2 weight Omega (theta - theta*), while
+        `penalty_active`."""
         return (2 * self.weight * self.importance[name] * (parameter - self.anchor[name])).detach()
 
     def consolidate(self, learner: Learner, scene_importance: dict[str, Tensor]) -> None:

@@ -48,10 +48,13 @@ class SiAddon(QuadraticPenaltyAddon):
     def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
         self._integrate(learner)  # the previous step's change is known now
         parameters = trainable_parameters(learner)
-        loss_gradients = {
-            name: (gradient.detach() - self.penalty_gradient(name, parameters[name])).clone()
-            for name, gradient in gradients.items()
-        }
+        if self.penalty_active:  # a new tensor: the gradient of the loss without the penalty
+            loss_gradients = {
+                n: g.detach() - self.penalty_gradient(n, parameters[n])
+                for n, g in gradients.items()
+            }
+        else:
+            loss_gradients = {n: g.detach().clone() for n, g in gradients.items()}
         before = {name: parameters[name].detach().clone() for name in gradients}
         self._pending = (loss_gradients, before)
         return gradients
