@@ -13,7 +13,6 @@ import hashlib
 import json
 import logging
 import os
-import shutil
 import time
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader
 
+from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
 from continual_slam.deploy.build import build_networks, build_trainer
@@ -127,8 +127,8 @@ def pretrain_weights(
         except (ValueError, RuntimeError, OSError) as error:
             log.warning("ignoring the unreadable cached weights %s: %s", cached, error)
         else:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(cached, target)
+            # atomic: protocol runs sharing one folder may read `target` while another copies
+            atomic_write_bytes(target, cached.read_bytes())
             log.info("pre-trained weights from the cache %s", cached)
             return target
 
