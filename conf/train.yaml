@@ -22,7 +22,8 @@ init_state: null            # start from another run's state/ folder instead of 
 # from `adaptation: base` above; `python train.py --cfg job --package adaptation` prints them.
 # Set any of them here or on the command line: adaptation.update_cycles=3 (c in the paper),
 # adaptation.min_distance_m, adaptation.fast_path, adaptation.automask (off; the authors: on),
-# adaptation.checkpoint_every_frames, adaptation.asynchronous.enabled=true, adaptation.optimizer.lr.
+# adaptation.checkpoint_every_frames, adaptation.asynchronous.enabled=true, adaptation.optimizer.lr,
+# adaptation.adaptive_cycles.enabled=true (stop a frame's cycles once the loss stopped improving).
 
 outputs:
   video: false              # per scene overlay.mp4: input, depth and the path so far, one video

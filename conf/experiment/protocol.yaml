@@ -99,4 +99,7 @@ protocol:
     replicates: 1           # on the first N replicates only (null: all; 0: no Table 6)
     strategy: dual
     update_cycles: [1, 2, 3, 4, 5, 6]
+    # rows with adaptive update cycles (at most adaptation.update_cycles), one per
+    # adaptation.adaptive_cycles.min_relative_decrease; experiment=update_cycles runs them
+    adaptive_thresholds: []
     streams: [[k1], [k2]]

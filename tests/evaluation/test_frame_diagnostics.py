@@ -119,6 +119,11 @@ def test_dual_has_losses_of_both_learners_on_adapted_frames_only(dual_run):
                 assert math.isfinite(float(row[column])) and float(row[column]) > 0
     # two cycles of Adam moved the weights: the last cycle's loss is not the first's
     assert any(row["expert_loss_first_cycle"] != row["expert_loss_last_cycle"] for row in rows)
+    for learner in ("generalizer", "expert"):  # fixed c: every adapted frame took its 2 steps
+        steps = [row[f"{learner}_update_steps"] for row in rows]
+        assert steps == [
+            "2" if int(r["frame_index"]) in SceneWithKnownSkips.ADAPTED else "" for r in rows
+        ]
 
 
 def test_step_length_is_the_written_trajectorys_and_ground_truth_is_beside_it(dual_run):

@@ -133,11 +133,29 @@ def test_the_update_cycle_table_ranks_each_error_column():
             (6, 0.20, {"t_err_percent": 2.84, "r_err_deg_per_100m": 0.40}),
         ]
     ]
+    rows.append(
+        {
+            "update_cycles": 5,
+            "adaptive_threshold": 0.005,
+            "update_steps_mean": 2.4,
+            "relative_fps": 0.41,
+            "errors": {stream: {"t_err_percent": 3.10, "r_err_deg_per_100m": 0.52}},
+        }
+    )
     table = update_cycles_table("dual", rows, [stream], LENGTHS_M)
-    assert table.columns == ["Updates", "Relative FPS", "c -> k1 t_err [%]", "c -> k1 r_err"]
-    assert [row[2:] for row in table.marks] == [["", ""], ["best"] * 2, ["second"] * 2]
-    assert table.marks[0][1] == ""  # the speed is reported, not ranked
-    assert "| 5 | 0.24 | **2.50** | **0.37** |" in table.to_markdown()
+    assert table.columns == [
+        "Updates",
+        "Relative FPS",
+        "Steps per frame",
+        "c -> k1 t_err [%]",
+        "c -> k1 r_err",
+    ]
+    marks = [row[3:] for row in table.marks]
+    assert marks == [["", ""], ["best"] * 2, ["second"] * 2, ["", ""]]
+    assert table.marks[0][1] == table.marks[0][2] == ""  # speed and steps are reported
+    markdown = table.to_markdown()
+    assert "| 5 | 0.24 | 5.00 | **2.50** | **0.37** |" in markdown  # fixed: c steps
+    assert "| at most 5, adaptive 0.005 | 0.41 | 2.40 | 3.10 | 0.52 |" in markdown
 
 
 def test_tables_are_written_as_markdown_and_csv(tmp_path):

@@ -58,6 +58,7 @@ def _config(tmp_path: Path):
             "ablation": {
                 "strategy": "dual",
                 "update_cycles": [1, 2],
+                "adaptive_thresholds": [0.5],  # at most adaptation.update_cycles = 1 here
                 "streams": [["a"]],
                 "replicates": 1,
             },
@@ -92,6 +93,7 @@ def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(
                 for r in result["runs"]
                 if r["strategy"] == strategy
                 and r["update_cycles"] == 1
+                and r["adaptive_threshold"] is None
                 and r["replicate"] == replicate
             ]
             assert plan == [
@@ -101,9 +103,11 @@ def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(
                 (["c", "a"], ["a"], str(folder / f"{strategy}_c1" / "a" / "state")),
             ]
     # the ablation (replicate 0 only): its c = 1 run is the protocol's own c -> a; only c = 2
-    # runs again
+    # and the adaptive row run again
     extra = [(r["replicate"], r["strategy"], r["update_cycles"]) for r in result["runs"]]
-    assert extra[8] == (0, "dual", 2) and len(extra) == 2 * 8 + 1
+    assert extra[8:10] == [(0, "dual", 2), (0, "dual", 1)] and len(extra) == 2 * 8 + 2
+    assert result["runs"][9]["adaptive_threshold"] == 0.5
+    assert result["runs"][9]["run_dir"].endswith("dual_c1_adaptive0.5/a")
     assert result["ablation"]["replicates"] == [0]
     folder = path.parent / "replicate_0" / "runs"
     # continued runs carry the parent's state: environments in deployment order
@@ -204,8 +208,11 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
         for scene in replicate["scenes"].values()
     )
     rows = result["ablation"]["rows"]
-    assert [row["update_cycles"] for row in rows] == [1, 2] and rows[0]["relative_fps"] == [1.0]
-    assert "| 1 | 1.00 |" in (folder / "tables" / "update_cycles.md").read_text()
+    assert [row["update_cycles"] for row in rows] == [1, 2, 1] and rows[0]["relative_fps"] == [1.0]
+    assert [row["adaptive_threshold"] for row in rows] == [None, None, 0.5]
+    assert [row["update_steps_mean"] for row in rows] == [[1.0], [2.0], [1.0]]
+    table = (folder / "tables" / "update_cycles.md").read_text()
+    assert "| 1 | 1.00 | 1.00 |" in table and "| at most 1, adaptive 0.5 |" in table
     for name in ("retention_trajectory", "retention_error"):
         assert (folder / "figures" / f"{name}.png").stat().st_size > 1000
     for replicate in result["replicates"]:
@@ -239,7 +246,7 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol
         p: p.stat().st_mtime_ns
         for p in path.parent.glob("replicate_*/runs/*/*/scenes/*/metrics.json")
     }
-    assert len(written) == 2 * (2 * 6) + 1
+    assert len(written) == 2 * (2 * 6) + 2
     strategy_cfgs = {
         s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
     }

@@ -83,12 +83,14 @@ def run_scene(
     resume: dict | None = None,
     slam=None,
     asynchronous=None,
+    options: AdaptationOptions | None = None,
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
 
     fast_path: True, False (the naive step) or FastPathOptions; asynchronous: enabled
-    AsynchronousOptions or None. With `resume` (a module's scene_checkpoint()) the scene
-    continues at its next frame."""
+    AsynchronousOptions or None; `options` replaces the AdaptationOptions built from the
+    arguments before it. With `resume` (a module's scene_checkpoint()) the scene continues at
+    its next frame."""
     if isinstance(fast_path, FastPathOptions):
         reuses = fast_path
     else:
@@ -98,7 +100,8 @@ def run_scene(
         SelfSupervisedLoss(),
         OdometryBackend() if slam is None else slam,
         SceneInfo(name=scene.scene_name, environment=scene.environment, index=index),
-        AdaptationOptions(
+        options
+        or AdaptationOptions(
             update_cycles=update_cycles,
             min_distance_m=min_distance_m,
             max_consecutive_faults=max_consecutive_faults,

@@ -30,7 +30,8 @@ def run_protocol_job(cfg: DictConfig, output_dir: Path) -> Path:
 
     protocol = cfg.protocol
     names = [str(name) for name in protocol.strategies]
-    if protocol.ablation.update_cycles and str(protocol.ablation.strategy) not in names:
+    ablates = protocol.ablation.update_cycles or protocol.ablation.get("adaptive_thresholds")
+    if ablates and str(protocol.ablation.strategy) not in names:
         names.append(str(protocol.ablation.strategy))
     command = " ".join(["python train.py", *HydraConfig.get().overrides.task])
     return run_protocol(cfg, output_dir, compose_strategy_configs(names), command=command)

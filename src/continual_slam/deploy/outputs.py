@@ -16,6 +16,7 @@ from lightning.pytorch.loggers import Logger, WandbLogger
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.evaluation.frame_diagnostics import (
     frames_table,
+    mean_update_steps,
     plot_frame_diagnostics,
     with_ground_truth_steps,
     write_frames_csv,
@@ -98,6 +99,7 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
         "nonfinite_updates": module.nonfinite_updates,
         **module.input_guard.counts,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
+        "update_steps_mean": mean_update_steps(module.frame_records),
         "wall_seconds": wall_s,
         **module.async_summary(),
         **module.slam.summary(),

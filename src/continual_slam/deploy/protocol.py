@@ -60,14 +60,21 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Variant:
-    """A strategy at one number of update cycles c."""
+    """A strategy at one number of update cycles c: exactly c, or at most c with adaptive cycles
+    stopping at `adaptive_threshold` (adaptation.adaptive_cycles.min_relative_decrease)."""
 
     strategy: str
     update_cycles: int
+    adaptive_threshold: float | None = None
 
     @property
     def folder(self) -> str:
-        return f"{self.strategy}_c{self.update_cycles}"
+        fixed = f"{self.strategy}_c{self.update_cycles}"
+        return (
+            fixed
+            if self.adaptive_threshold is None
+            else f"{fixed}_adaptive{self.adaptive_threshold:g}"
+        )
 
 
 def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictConfig]) -> None:
@@ -95,8 +102,16 @@ def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictCo
     cycles = [int(c) for c in protocol.ablation.update_cycles]
     if any(c < 1 for c in [*cycles, int(cfg.adaptation.update_cycles)]):
         raise ValueError(f"update cycles must be at least 1, got {cycles}")
+    thresholds = [float(t) for t in protocol.ablation.get("adaptive_thresholds") or []]
+    if any(not t >= 0 for t in thresholds) or len(set(thresholds)) != len(thresholds):
+        raise ValueError(
+            f"protocol.ablation.adaptive_thresholds must be distinct and >= 0, got {thresholds}"
+        )
+    cycles += [int(cfg.adaptation.update_cycles)] * bool(thresholds)
     if cycles and not protocol.ablation.streams:
-        raise ValueError("protocol.ablation.update_cycles needs protocol.ablation.streams")
+        raise ValueError(
+            "protocol.ablation.update_cycles and adaptive_thresholds need protocol.ablation.streams"
+        )
     wanted = set(strategies) | ({str(protocol.ablation.strategy)} if cycles else set())
     missing = sorted(wanted - set(strategy_cfgs))
     if missing:
@@ -130,6 +145,10 @@ def run_config(
     container["strategy"] = OmegaConf.to_container(strategy_cfg, resolve=False)
     container["stream"]["scenes"] = scene_cfgs
     container["adaptation"]["update_cycles"] = variant.update_cycles
+    if variant.adaptive_threshold is not None:
+        container["adaptation"].setdefault("adaptive_cycles", {}).update(
+            enabled=True, min_relative_decrease=variant.adaptive_threshold
+        )
     container["init_state"] = None if init_state is None else str(init_state)
     container["pretraining"]["run"] = "never"
     if weights is not None:
@@ -148,11 +167,21 @@ def _needed_streams(
     needed: dict[Variant, list[Stream]] = {}
     for strategy in protocol.strategies:
         needed[Variant(str(strategy), int(cfg.adaptation.update_cycles))] = list(main)
-    for cycles in protocol.ablation.update_cycles if with_ablation else []:
-        variant = Variant(str(protocol.ablation.strategy), int(cycles))
-        ablation = [(pretrain, *stream) for stream in protocol.ablation.streams]
+    ablation = [(pretrain, *stream) for stream in protocol.ablation.streams]
+    for variant in _ablation_variants(cfg) if with_ablation else []:
         needed.setdefault(variant, []).extend(ablation)
     return needed
+
+
+def _ablation_variants(cfg: DictConfig) -> list[Variant]:
+    """Table 6's rows: the ablation strategy at each c of protocol.ablation.update_cycles, then
+    with adaptive cycles (at most adaptation.update_cycles) at each of
+    protocol.ablation.adaptive_thresholds."""
+    ablation, strategy = cfg.protocol.ablation, str(cfg.protocol.ablation.strategy)
+    fixed = [Variant(strategy, int(cycles)) for cycles in ablation.update_cycles]
+    most = int(cfg.adaptation.update_cycles)
+    thresholds = ablation.get("adaptive_thresholds") or []
+    return fixed + [Variant(strategy, most, float(t)) for t in thresholds]
 
 
 def _execute(
@@ -189,6 +218,7 @@ def _execute(
             {
                 "strategy": variant.strategy,
                 "update_cycles": variant.update_cycles,
+                "adaptive_threshold": variant.adaptive_threshold,
                 "start": list(run.start),
                 "scenes": list(run.scenes),
                 "init_state": None if init_state is None else str(init_state),
@@ -209,27 +239,40 @@ def _scores(errors: Mapping[Stream, Mapping], streams: ProtocolStreams) -> dict 
 
 
 def _ablation_rows(cfg: DictConfig, errors: Mapping[Variant, Mapping]) -> list[dict]:
-    """Per c of the ablation: adapted frames per second over its streams (relative to the first
-    c) and the errors."""
+    """Per row of the ablation (_ablation_variants): adapted frames per second over its streams
+    (relative to the first row), the mean optimiser steps per learner and frame, the errors."""
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     streams = [(pretrain, *stream) for stream in protocol.ablation.streams]
     rows = []
-    for cycles in protocol.ablation.update_cycles:
-        measured = errors[Variant(str(protocol.ablation.strategy), int(cycles))]
+    for variant in _ablation_variants(cfg):
+        measured = errors[variant]
         frames = sum(measured[s]["frames_used"] for s in streams)
         seconds = sum(
             measured[s]["seconds_per_frame"] * measured[s]["frames_used"] for s in streams
         )
         rows.append(
             {
-                "update_cycles": int(cycles),
+                "update_cycles": variant.update_cycles,
+                "adaptive_threshold": variant.adaptive_threshold,
                 "frames_per_second": frames / max(seconds, 1e-9),
+                "update_steps_mean": _mean_update_steps([measured[s] for s in streams]),
                 "errors": {s: measured[s] for s in streams},
             }
         )
     for row in rows:
         row["relative_fps"] = row["frames_per_second"] / rows[0]["frames_per_second"]
     return rows
+
+
+def _mean_update_steps(measured: list[Mapping]) -> float | None:
+    """Optimiser steps per learner and adapted frame over scenes' measured errors (the frames
+    of each scene weighted equally per learner); None where a scene did not record them."""
+    means = [m.get("update_steps_mean") for m in measured]
+    if any(not mean for mean in means):
+        return None
+    weights = [m["frames_used"] for m in measured]
+    per_scene = [float(np.mean(list(mean.values()))) for mean in means]
+    return float(np.average(per_scene, weights=weights))
 
 
 def _figure_numbers(
@@ -310,7 +353,7 @@ def _run_replicate(
             stream: scene_errors(folder, scenes[stream[-1]], lengths_m)
             for stream, folder in scene_dirs.items()
         }
-        if variant.update_cycles == int(cfg.adaptation.update_cycles):
+        if variant == Variant(variant.strategy, int(cfg.adaptation.update_cycles)):
             scene_dirs_of[variant.strategy] = scene_dirs
     strategies = [str(s) for s in protocol.strategies]
     main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
@@ -350,13 +393,15 @@ def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
     ran = [entry for entry in entries if "ablation_rows" in entry]
     streams = [format_stream((pretrain, *stream)) for stream in protocol.ablation.streams]
     rows = []
-    for i, cycles in enumerate(protocol.ablation.update_cycles):
+    for i, variant in enumerate(_ablation_variants(cfg)):
         per_replicate = [entry["ablation_rows"][i] for entry in ran]
         rows.append(
             {
-                "update_cycles": int(cycles),
+                "update_cycles": variant.update_cycles,
+                "adaptive_threshold": variant.adaptive_threshold,
                 "relative_fps": [row["relative_fps"] for row in per_replicate],
                 "frames_per_second": [row["frames_per_second"] for row in per_replicate],
+                "update_steps_mean": [row["update_steps_mean"] for row in per_replicate],
                 "errors": {s: [row["errors"][s] for row in per_replicate] for s in streams},
             }
         )
@@ -435,7 +480,7 @@ def run_protocol(
         weights = pretrain_weights(cfg, triplets, output_dir, loggers=[])
     ablation_replicates = protocol.ablation.get("replicates")
     ablation_count = len(all_replicates) if ablation_replicates is None else ablation_replicates
-    has_ablation = bool(protocol.ablation.update_cycles) and int(ablation_count) > 0
+    has_ablation = bool(_ablation_variants(cfg)) and int(ablation_count) > 0
 
     entries, records, streams = [], [], None
     for replicate in all_replicates:

@@ -28,10 +28,12 @@ SKIP_REASONS = ("unreadable", "bad_timestamp", "bad_image", "min_distance")
 @dataclass
 class CycleLosses:
     """Total loss (photometric + smoothness + velocity + the strategy's extra terms) of a
-    learner's first and last update cycle on one frame."""
+    learner's first and last update cycle on one frame, and the optimiser steps it took
+    (update_cycles, fewer with adaptive cycles or skipped faults; None in older records)."""
 
     first: float
     last: float
+    steps: int | None = None
 
 
 @dataclass
@@ -74,6 +76,17 @@ class FrameRecord:
         values = dict(values)
         values["losses"] = {name: CycleLosses(**l) for name, l in values["losses"].items()}
         return cls(**values)
+
+
+def mean_update_steps(records: Sequence[FrameRecord]) -> dict[str, float]:
+    """Per learner, the mean optimiser steps over the used frames it adapted on (records without
+    a step count are left out; a learner without any is absent)."""
+    steps: dict[str, list[int]] = {}
+    for record in records:
+        for name, losses in record.losses.items():
+            if losses.steps is not None:
+                steps.setdefault(name, []).append(losses.steps)
+    return {name: float(np.mean(values)) for name, values in steps.items()}
 
 
 def step_motion(T_prev_cur: np.ndarray) -> tuple[float, float]:
@@ -132,14 +145,15 @@ def frames_table(
     records: Sequence[FrameRecord], learners: Sequence[str]
 ) -> tuple[list[str], list[list]]:
     """Column names and one row per record (None for an empty cell), the loss columns
-    `<learner>_loss_first_cycle` / `<learner>_loss_last_cycle` in the order of `learners`.
+    `<learner>_loss_first_cycle` / `<learner>_loss_last_cycle` and the optimiser steps
+    `<learner>_update_steps` in the order of `learners`.
 
     Raises ValueError for records that cannot come from one scene: frame indices not
     increasing, an unknown skip reason, a skipped frame with a step, loss or depth, or a loss of
     a learner not in `learners`."""
     columns = list(_LEADING)
     for name in learners:
-        columns += [f"{name}_loss_first_cycle", f"{name}_loss_last_cycle"]
+        columns += [f"{name}_loss_first_cycle", f"{name}_loss_last_cycle", f"{name}_update_steps"]
     columns.append("step_seconds")
     rows, previous = [], None
     for record in records:
@@ -170,7 +184,7 @@ def frames_table(
         ]
         for name in learners:
             losses = record.losses.get(name)
-            row += [None, None] if losses is None else [losses.first, losses.last]
+            row += [None] * 3 if losses is None else [losses.first, losses.last, losses.steps]
         row.append(record.step_seconds)
         rows.append(row)
     return columns, rows

@@ -17,6 +17,7 @@ from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
 from continual_slam.evaluation.frame_diagnostics import CycleLosses, FrameRecord, step_motion
 from continual_slam.learning import forward_triplet
+from continual_slam.lit.adaptive_cycles import CycleStopRule
 from continual_slam.lit.asynchronous import PoseSnapshot, UpdateWorker
 from continual_slam.lit.fast_path import FastPathOptions, FrameIndices, FrozenFeatureCache
 from continual_slam.lit.frame_gate import MinDistanceGate
@@ -166,6 +167,14 @@ class OnlineAdaptationModule(L.LightningModule):
         self.slam = slam
         self.scene = scene
         self.update_cycles = options.update_cycles
+        self.stop_rule = CycleStopRule.from_options(options.adaptive_cycles)
+        names = {learner.name for learner in strategy.learners.values()}
+        unknown = sorted(set(options.adaptive_cycles.learners or []) - names)
+        if unknown:
+            raise ValueError(
+                f"adaptation.adaptive_cycles.learners names {unknown}, not learners of "
+                f"{type(strategy).__name__} ({sorted(names)})"
+            )
         self.gate = MinDistanceGate(options.min_distance_m)
         self.input_guard = InputGuard(options.max_speed_mps)
         self.noise_generator = torch.Generator().manual_seed(seed)
@@ -342,6 +351,9 @@ class OnlineAdaptationModule(L.LightningModule):
             features = None
             if self.feature_cache is not None:
                 features = self.feature_cache.features(learner, batch, online, frames)
+            rule = self.stop_rule
+            stops_early = rule is not None and rule.applies_to(learner.name)
+            steps, loss_before_step = 0, None
             for cycle in range(self.update_cycles):
                 prediction = forward_triplet(
                     learner.depth_net,
@@ -355,6 +367,13 @@ class OnlineAdaptationModule(L.LightningModule):
                 loss = prediction.terms.total + extra
                 if cycle == 0:
                     first_losses[learner.name] = loss.detach()
+                if stops_early:
+                    loss_value = float(loss.detach())
+                    if loss_before_step is not None and rule.should_stop(
+                        loss_before_step, loss_value, steps
+                    ):
+                        break
+                    loss_before_step = loss_value
                 optimizer.zero_grad(set_to_none=True)
                 if lightning_hooks:
                     self.manual_backward(loss)
@@ -367,6 +386,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 self.consecutive_faults = 0
                 self.strategy.run_after_backward(learner)
                 optimizer.step()
+                steps += 1
             if learner is odometry:
                 T_prev_cur = prediction.T_prev_cur[0].detach().double().cpu().numpy()
                 if not np.isfinite(T_prev_cur).all():  # the last pass was a skipped fault
@@ -374,8 +394,9 @@ class OnlineAdaptationModule(L.LightningModule):
                 median_depth_m = _median(prediction.depth.depth[0])
                 depth = (int(frames[1]), prediction.depth.depth[0, 0].detach().cpu())
             losses[learner.name] = CycleLosses(
-                float(first_losses[learner.name]), float(loss.detach())
+                float(first_losses[learner.name]), float(loss.detach()), steps
             )
+            metrics[f"adapt/{learner.name}/update_cycles"] = float(steps)
             metrics[f"adapt/{learner.name}/photometric"] = float(
                 prediction.terms.photometric.detach()
             )

@@ -59,10 +59,41 @@ class AsynchronousOptions:
 
 
 @dataclass
+class AdaptiveCyclesOptions:
+    """Adaptive update cycles (`continual_slam.lit.adaptive_cycles`): a learner's cycles on a
+    frame stop once the last step lowered its loss by less than a fraction of it.
+
+    - `enabled`: off by default (the paper's fixed c).
+    - `min_relative_decrease`: stop when (loss before the step - loss after) / loss before is
+      below this; the loss is the learner's whole update loss on its batch.
+    - `min_cycles`: steps taken before the rule applies (1 <= min_cycles <= update_cycles).
+    - `learners`: the learners that stop early, by name (None: every updating learner; the
+      others keep update_cycles).
+    """
+
+    enabled: bool = False
+    min_relative_decrease: float = 0.01
+    min_cycles: int = 1
+    learners: list[str] | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_relative_decrease < float("inf"):
+            raise ValueError(
+                "adaptation.adaptive_cycles.min_relative_decrease must be finite and "
+                f"non-negative, got {self.min_relative_decrease}"
+            )
+        if self.min_cycles < 1:
+            raise ValueError(
+                f"adaptation.adaptive_cycles.min_cycles must be at least 1, got {self.min_cycles}"
+            )
+
+
+@dataclass
 class AdaptationOptions:
     """How a strategy adapts online to each incoming frame.
 
-    - `update_cycles`: c in the paper, optimiser steps per learner and used frame.
+    - `update_cycles`: c in the paper, optimiser steps per learner and used frame (at most, with
+      `adaptive_cycles`).
     - `min_distance_m`: frames are skipped until the robot drove this far (the paper: 0.2 m).
     - `freeze_encoders`: the encoders stay fixed online (the paper); false adapts them too.
     - `fast_path`: exact reuse of what the frozen encoders and the images give across update
@@ -88,6 +119,7 @@ class AdaptationOptions:
       ones leave the resident set at once, but steps get slower (None: glibc's dynamic
       threshold; `continual_slam.allocator`).
     - `release_heap_after_scene`: give free heap pages back (malloc_trim) after each scene.
+    - `adaptive_cycles`: see AdaptiveCyclesOptions.
     - `asynchronous`: see AsynchronousOptions.
     - `optimizer`: the learners' optimiser as a Hydra `_partial_` spec (used where the strategy is
       built from a config; a strategy built in Python takes an OptimizerFactory).
@@ -107,6 +139,7 @@ class AdaptationOptions:
     max_consecutive_faults: int = 10
     mmap_threshold_bytes: int | None = None
     release_heap_after_scene: bool = True
+    adaptive_cycles: AdaptiveCyclesOptions = field(default_factory=AdaptiveCyclesOptions)
     asynchronous: AsynchronousOptions = field(default_factory=AsynchronousOptions)
     optimizer: Any = field(default_factory=_adam)
 
@@ -117,6 +150,11 @@ class AdaptationOptions:
                 raise ValueError(
                     f"adaptation.{name} must be at least {minimum}, got {getattr(self, name)}"
                 )
+        if self.adaptive_cycles.min_cycles > self.update_cycles:
+            raise ValueError(
+                "adaptation.adaptive_cycles.min_cycles must not exceed adaptation.update_cycles "
+                f"({self.update_cycles}), got {self.adaptive_cycles.min_cycles}"
+            )
         if self.min_distance_m < 0:
             raise ValueError(
                 f"adaptation.min_distance_m must be non-negative, got {self.min_distance_m}"

@@ -73,6 +73,7 @@ def scene_errors(scene_dir: Path, scene, segment_lengths_m: Sequence[float]) -> 
         "ate_m": run_metrics.get("ate_m"),
         "frames_used": run_metrics["frames_used"],
         "seconds_per_frame": run_metrics["seconds_per_frame"],
+        "update_steps_mean": run_metrics.get("update_steps_mean"),
         "scene_dir": str(scene_dir),
     }
 

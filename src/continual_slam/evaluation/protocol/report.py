@@ -29,6 +29,7 @@ BEST, SECOND = "best", "second"
 MARKDOWN_MARKS = {BEST: "**{}**", SECOND: "_{}_", "": "{}"}
 MARK_LEGEND = "**bold**: best, _italic_: second best"
 ERROR_FORMAT, AQ_FORMAT, RQ_FORMAT, FPS_FORMAT = ".2f", ".3f", ".1f", ".2f"
+STEPS_FORMAT = ".2f"
 RQ_SCALE = 1e3  # RQ printed x 10^-3, as in the paper
 SCORE_NAMES = ("aq_trans", "aq_rot", "rq_trans", "rq_rot")
 SCORE_LABELS = {
@@ -397,15 +398,24 @@ def update_cycles_table(
     streams: Sequence[Stream],
     segment_lengths_m: Sequence[float],
 ) -> Table:
-    """Table 6: per update-cycle count c its relative frames per second and the errors on each
-    ablation stream. rows: {"update_cycles", "relative_fps", "errors": {stream: measured}}, the
-    values of one replicate or lists of them (one per replicate)."""
-    columns = ["Updates", "Relative FPS"]
+    """Table 6: per update-cycle count c (exactly c, or at most c with adaptive cycles) its
+    relative frames per second, optimiser steps per learner and frame, and the errors on each
+    ablation stream. rows: {"update_cycles", "relative_fps", "errors": {stream: measured}} and
+    optionally "adaptive_threshold" and "update_steps_mean", the values of one replicate or
+    lists of them (one per replicate); a fixed row without step counts takes c steps."""
+    columns = ["Updates", "Relative FPS", "Steps per frame"]
     for stream in streams:
         columns += [f"{format_stream(stream)} t_err [%]", f"{format_stream(stream)} r_err"]
     table_rows = []
     for row in rows:
-        cells: list = [row["update_cycles"], replicated(row["relative_fps"])]
+        cycles, threshold = row["update_cycles"], row.get("adaptive_threshold")
+        steps = row.get("update_steps_mean")
+        if threshold is None:
+            label = str(cycles)
+            steps = [cycles if s is None else s for s in _as_list(steps)]
+        else:
+            label = f"at most {cycles}, adaptive {threshold:g}"
+        cells: list = [label, replicated(row["relative_fps"]), replicated(steps)]
         for stream in streams:
             measured = _as_list(row["errors"][stream])
             cells += [
@@ -413,7 +423,11 @@ def update_cycles_table(
                 replicated([m["r_err_deg_per_100m"] for m in measured]),
             ]
         table_rows.append(cells)
-    formats = {0: "d", 1: FPS_FORMAT, **{2 + i: ERROR_FORMAT for i in range(2 * len(streams))}}
+    formats = {
+        1: FPS_FORMAT,
+        2: STEPS_FORMAT,
+        **{3 + i: ERROR_FORMAT for i in range(2 * len(streams))},
+    }
     count = _count([c for row in table_rows for c in row])
     table = Table(
         f"Update cycles c of {strategy}",
@@ -421,13 +435,15 @@ def update_cycles_table(
         table_rows,
         formats,
         notes=[
-            "Relative FPS: adapted frames per second over that of the first row. t_err in %, "
+            "Relative FPS: adapted frames per second over that of the first row. Steps per "
+            "frame: optimiser steps per learner and adapted frame (adaptive: the update cycles "
+            "stop once a step lowered the loss by less than that fraction). t_err in %, "
             "r_err in deg/100 m; " + MARK_LEGEND + " per error column (by the mean).",
             replicates_note(count),
             _lengths_note(segment_lengths_m),
         ],
     )
-    _mark_columns(table, list(range(2, len(columns))), higher_is_better=False)
+    _mark_columns(table, list(range(3, len(columns))), higher_is_better=False)
     return table
 
 
@@ -465,6 +481,8 @@ def build_tables(result: Mapping) -> dict[str, Table]:
         ablation_rows = [
             {
                 "update_cycles": row["update_cycles"],
+                "adaptive_threshold": row.get("adaptive_threshold"),
+                "update_steps_mean": row.get("update_steps_mean"),
                 "relative_fps": row["relative_fps"],
                 "errors": {_stream(s): v for s, v in row["errors"].items()},
             }
