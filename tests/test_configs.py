@@ -20,6 +20,7 @@ REGISTRY_GROUPS = {
     "slam": "slam",
 }
 ALL_GROUPS = [
+    "adaptation",  # conf/adaptation/ holds the presets; `base` is the typed schema
     "dataset",
     "stream",
     "model",

@@ -14,7 +14,11 @@ from omegaconf import OmegaConf
 from tests.testing.configs import CONF_DIR, compose_config
 
 from continual_slam.deploy.config_schema import adaptation_options
-from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
+from continual_slam.lit.options import (
+    AdaptationOptions,
+    AdaptiveCyclesOptions,
+    AsynchronousOptions,
+)
 from continual_slam.networks import PoseNet
 
 # A valid value other than the default for every option (nested ones with a dotted name).
@@ -122,3 +126,19 @@ def test_the_default_optimiser_steps_equal_the_per_tensor_loop():
             optimizer.step()
         results.append([p.detach().clone() for p in net.decoder.parameters()])
     assert all(torch.equal(a, b) for a, b in zip(*results, strict=True))
+
+
+def test_the_fast_preset_is_the_exact_options_with_its_approximations_on():
+    fast = adaptation_options(compose_config("train", ["adaptation=fast"]))
+    assert fast == dataclasses.replace(
+        AdaptationOptions(),
+        loss_scales=[0],
+        split_replay=True,
+        channels_last=True,
+        adaptive_cycles=AdaptiveCyclesOptions(enabled=True, min_relative_decrease=0.01),
+    )
+    # one of its options set on the command line as well
+    cycles = adaptation_options(
+        compose_config("train", ["adaptation=fast", "adaptation.update_cycles=3"])
+    )
+    assert cycles.update_cycles == 3 and cycles.loss_scales == [0]
