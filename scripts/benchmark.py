@@ -24,6 +24,8 @@ from pathlib import Path
 import torch
 
 from continual_slam.benchmarking import benchmark, compose_benchmark_config, parse_fast_path
+from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.options import AsynchronousOptions
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -43,7 +45,8 @@ def main() -> None:
     parser.add_argument(
         "--fast-path",
         default="default",
-        help="default, none (the naive step) or a comma list of FastPathOptions fields to use",
+        help="default (the config's: adaptation.split_replay, adaptation.channels_last), none "
+        "(the naive step) or a comma list of FastPathOptions fields to use",
     )
     parser.add_argument("--compare-naive", action="store_true")
     parser.add_argument("--ladder", action="store_true", help="time each candidate in turn")
@@ -71,7 +74,9 @@ def main() -> None:
         frames=args.frames,
         warmup=args.warmup,
         replay=args.replay,
-        fast_path=parse_fast_path(args.fast_path),
+        fast_path=FastPathOptions.from_adaptation(adaptation_options(cfg))
+        if args.fast_path == "default"
+        else parse_fast_path(args.fast_path),
         compare_naive=args.compare_naive,
         ladder=args.ladder,
         repeats=args.repeats,

@@ -278,7 +278,11 @@ MODEL = "models/stereo_narrow_left.txt"
         (_remove(f"{TRAVERSAL}/stereo/centre"), r"image folder .*stereo/centre not found"),
         (_remove(STEREO), r"timestamps file .*stereo.timestamps not found"),
         (_replace_line(STEREO, 2, "123\n"), r"stereo.timestamps, line 2: expected 'timestamp_us"),
-        (_replace_line(STEREO, 2, "12x 1\n"), r"stereo.timestamps, line 2: not an integer"),
+        (_replace_line(STEREO, 2, "12x 1\n"), r"stereo.timestamps, line 2: not a 64-bit integer"),
+        (
+            _replace_line(STEREO, 2, f"{2**63} 1\n"),
+            r"stereo.timestamps, line 2: not a 64-bit integer",
+        ),
         (
             _replace_line(STEREO, 3, f"{TIMES[1]} 1\n"),
             r"stereo.timestamps, line 3: timestamps must increase",

@@ -37,6 +37,7 @@ CHANGED = {
     "max_consecutive_faults": 2,
     "mmap_threshold_bytes": 1048576,
     "release_heap_after_scene": False,
+    "autocast": "bfloat16",
     "adaptive_cycles.enabled": True,
     "adaptive_cycles.min_relative_decrease": 0.05,
     "adaptive_cycles.min_cycles": 2,

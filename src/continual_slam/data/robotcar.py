@@ -90,6 +90,17 @@ def remap_with_lut(image: np.ndarray, source_x: np.ndarray, source_y: np.ndarray
     )
 
 
+_INT64 = np.iinfo(np.int64)
+
+
+def _int64(word: str) -> int:
+    """int(word), refusing what numpy's int64 cannot hold (ValueError)."""
+    value = int(word)
+    if not _INT64.min <= value <= _INT64.max:
+        raise ValueError(f"{word} does not fit in 64 bits")
+    return value
+
+
 # --- reading the files ----------------------------------------------------------------------------
 
 
@@ -105,11 +116,11 @@ def read_stereo_timestamps(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 f"{path}, line {line_number}: expected 'timestamp_us chunk', got {line.strip()!r}"
             )
         try:
-            timestamps_us.append(int(words[0]))
-            chunks.append(int(words[1]))
+            timestamps_us.append(_int64(words[0]))
+            chunks.append(_int64(words[1]))
         except ValueError:
             raise DatasetFormatError(
-                f"{path}, line {line_number}: not an integer in {line.strip()!r}"
+                f"{path}, line {line_number}: not a 64-bit integer in {line.strip()!r}"
             ) from None
     if not timestamps_us:
         raise DatasetFormatError(f"{path} lists no images")
@@ -142,7 +153,7 @@ def read_csv_columns(path: Path, columns: tuple[str, ...]) -> tuple[np.ndarray, 
                 f"{path}, line {line_number}: {len(row)} fields, the header names {len(header)}"
             )
         try:
-            timestamps_us.append(int(row[time_index]))
+            timestamps_us.append(_int64(row[time_index]))
             values.append([float(row[i]) for i in value_indices])
         except ValueError:
             raise DatasetFormatError(

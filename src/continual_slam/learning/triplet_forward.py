@@ -57,6 +57,7 @@ def forward_triplet(
     generator: torch.Generator | None = None,
     features: TripletFeatures | None = None,
     network_input: Triplet | None = None,
+    autocast_dtype: torch.dtype | None = None,
 ) -> TripletPrediction:
     """Predict depth D(t-1) and the poses O(t-2 -> t-1), O(t-1 -> t), and compute the loss.
 
@@ -66,23 +67,29 @@ def forward_triplet(
     the same as without them. `network_input`: the images the networks see when they differ
     from the ones the loss compares (training augmentation's colour jitter,
     `continual_slam.data.augmentation`); its geometry (size, K) must be the triplet's.
+    `autocast_dtype` (e.g. torch.bfloat16): the networks run under torch.autocast with it; their
+    outputs, the geometry and the loss stay float32.
     """
     features = TripletFeatures() if features is None else features
     seen = triplet if network_input is None else network_input
-    if features.depth is None:
-        depth = depth_net(seen.target)
-    else:
-        depth = depth_net.decode(
-            features.depth, (triplet.target.shape[-2], triplet.target.shape[-1])
-        )
-    if features.pose_earlier_target is None:
-        pose_earlier_target = pose_net(seen.earlier, seen.target)
-    else:
-        pose_earlier_target = pose_net.decode([features.pose_earlier_target])
-    if features.pose_target_later is None:
-        pose_target_later = pose_net(seen.target, seen.later)
-    else:
-        pose_target_later = pose_net.decode([features.pose_target_later])
+    autocast = torch.autocast(
+        triplet.target.device.type, dtype=autocast_dtype, enabled=autocast_dtype is not None
+    )
+    with autocast:
+        if features.depth is None:
+            depth = depth_net(seen.target)
+        else:
+            depth = depth_net.decode(
+                features.depth, (triplet.target.shape[-2], triplet.target.shape[-1])
+            )
+        if features.pose_earlier_target is None:
+            pose_earlier_target = pose_net(seen.earlier, seen.target)
+        else:
+            pose_earlier_target = pose_net.decode([features.pose_earlier_target])
+        if features.pose_target_later is None:
+            pose_target_later = pose_net(seen.target, seen.later)
+        else:
+            pose_target_later = pose_net.decode([features.pose_target_later])
     terms = loss(
         target=triplet.target,
         sources=[triplet.earlier, triplet.later],

@@ -168,6 +168,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.scene = scene
         self.update_cycles = options.update_cycles
         self.stop_rule = CycleStopRule.from_options(options.adaptive_cycles)
+        self.autocast_dtype = getattr(torch, options.autocast) if options.autocast else None
         names = {learner.name for learner in strategy.learners.values()}
         unknown = sorted(set(options.adaptive_cycles.learners or []) - names)
         if unknown:
@@ -362,6 +363,7 @@ class OnlineAdaptationModule(L.LightningModule):
                     batch,
                     self.noise_generator,
                     features,
+                    autocast_dtype=self.autocast_dtype,
                 )
                 extra = self.strategy.run_extra_loss(learner, batch, prediction)
                 loss = prediction.terms.total + extra

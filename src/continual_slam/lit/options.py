@@ -22,6 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+#: adaptation.autocast's values (the torch dtype's name; None: no autocast)
+AUTOCAST_DTYPES = (None, "bfloat16", "float16")
+
 
 def _adam() -> dict[str, Any]:
     # foreach: on CPU the same arithmetic as torch's default per-tensor loop, bit for bit, in
@@ -119,6 +122,9 @@ class AdaptationOptions:
       ones leave the resident set at once, but steps get slower (None: glibc's dynamic
       threshold; `continual_slam.allocator`).
     - `release_heap_after_scene`: give free heap pages back (malloc_trim) after each scene.
+    - `autocast`: "bfloat16" or "float16": the networks' forward and backward online run under
+      torch.autocast in that precision (their outputs, the geometry and the loss in float32);
+      None: float32 throughout. Meant for GPUs; this project's CPUs have no bf16 units.
     - `adaptive_cycles`: see AdaptiveCyclesOptions.
     - `asynchronous`: see AsynchronousOptions.
     - `optimizer`: the learners' optimiser as a Hydra `_partial_` spec (used where the strategy is
@@ -139,6 +145,7 @@ class AdaptationOptions:
     max_consecutive_faults: int = 10
     mmap_threshold_bytes: int | None = None
     release_heap_after_scene: bool = True
+    autocast: str | None = None
     adaptive_cycles: AdaptiveCyclesOptions = field(default_factory=AdaptiveCyclesOptions)
     asynchronous: AsynchronousOptions = field(default_factory=AsynchronousOptions)
     optimizer: Any = field(default_factory=_adam)
@@ -150,6 +157,10 @@ class AdaptationOptions:
                 raise ValueError(
                     f"adaptation.{name} must be at least {minimum}, got {getattr(self, name)}"
                 )
+        if self.autocast not in AUTOCAST_DTYPES:
+            raise ValueError(
+                f"adaptation.autocast must be one of {list(AUTOCAST_DTYPES)}, got {self.autocast!r}"
+            )
         if self.adaptive_cycles.min_cycles > self.update_cycles:
             raise ValueError(
                 "adaptation.adaptive_cycles.min_cycles must not exceed adaptation.update_cycles "

@@ -47,8 +47,9 @@ class DepthNet(nn.Module):
         return self.encoder(image)
 
     def decode(self, features: list[Tensor], output_size: tuple[int, int]) -> DepthOutput:
-        """Encoder features and the image size (H, W) -> disparities and scale-0 depth."""
-        disparities = self.decoder(features, output_size)
+        """Encoder features and the image size (H, W) -> disparities and scale-0 depth (float32,
+        also where the decoder runs under autocast)."""
+        disparities = [disparity.float() for disparity in self.decoder(features, output_size)]
         depth = disparity_to_depth(disparities[0], self.min_depth, self.max_depth)
         return DepthOutput(disparities=disparities, depth=depth)
 

@@ -40,13 +40,13 @@ class PoseNet(nn.Module):
         return self.encoder(torch.cat([image_earlier, image_later], dim=1))
 
     def decode(self, features: list[Tensor]) -> PoseOutput:
-        """Encoder feature maps of the pair -> PoseOutput; only the coarsest (last) is read."""
-        axis_angle, translation = self.decoder(features[-1])
-        return PoseOutput(
-            axis_angle=axis_angle,
-            translation=translation,
-            T_later_earlier=pose_vector_to_transform(axis_angle, translation),
-        )
+        """Encoder feature maps of the pair -> PoseOutput; only the coarsest (last) is read.
+        Under autocast the decoder runs in its lower precision; the outputs and the transform
+        are float32."""
+        axis_angle, translation = (output.float() for output in self.decoder(features[-1]))
+        with torch.autocast(axis_angle.device.type, enabled=False):
+            T_later_earlier = pose_vector_to_transform(axis_angle, translation)
+        return PoseOutput(axis_angle, translation, T_later_earlier)
 
     def forward(self, image_earlier: Tensor, image_later: Tensor) -> PoseOutput:
         return self.decode(self.encode(image_earlier, image_later))
