@@ -1,0 +1,105 @@
+"""Two protocol runs compared on one strategy each, replicate by replicate (e.g. the exact step
+against a preset of approximations): AQ and RQ of both, their paired differences, and whether
+the second's mean lies within the first's 95 % interval."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from continual_slam.evaluation.statistics import paired_difference, summarize
+
+#: protocol.json score keys, their labels and the factor they are shown with
+SCORES = {
+    "aq_trans": ("AQ_trans", 1.0),
+    "aq_rot": ("AQ_rot", 1.0),
+    "rq_trans": ("RQ_trans x 10^-3", 1e3),
+    "rq_rot": ("RQ_rot x 10^-3", 1e3),
+}
+
+
+def _replicate_keys(result: Mapping) -> list[tuple]:
+    """What makes replicates comparable: each one's seed and scene instances."""
+    return [
+        (rep["seed"], tuple(sorted((n, s["scene_name"]) for n, s in rep["scenes"].items())))
+        for rep in result["replicates"]
+    ]
+
+
+def _scores(result: Mapping, strategy: str, label: str) -> dict[str, list[float | None]]:
+    if strategy not in result["strategies"]:
+        raise ValueError(f"{label}: no strategy {strategy!r} (it ran {result['strategies']})")
+    replicates = result["replicates"]
+    return {
+        key: [None if (s := rep["scores"][strategy]) is None else s[key] for rep in replicates]
+        for key in SCORES
+    }
+
+
+def _text(values: list[float | None], factor: float) -> str:
+    summary = summarize(values)
+    if summary.n == 0:
+        return "--"
+    if summary.n < 2:
+        return f"{summary.mean * factor:.3g} (1 run)"
+    low, high = (bound * factor for bound in summary.ci95)
+    return f"{summary.mean * factor:.3g} ± {summary.std * factor:.2g} [{low:.3g}, {high:.3g}]"
+
+
+def protocol_comparison_table(
+    first: Mapping,
+    second: Mapping,
+    strategy_first: str,
+    strategy_second: str,
+    labels: tuple[str, str],
+) -> dict:
+    """The table.json content comparing `strategy_second` of protocol.json content `second`
+    with `strategy_first` of `first`. Raises ValueError unless both ran the same replicates
+    (seeds and scene instances) and both strategies."""
+    if _replicate_keys(first) != _replicate_keys(second):
+        raise ValueError(
+            f"{labels[0]} and {labels[1]} ran different replicates (seeds or scene instances)"
+        )
+    a = _scores(first, strategy_first, labels[0])
+    b = _scores(second, strategy_second, labels[1])
+    rows = []
+    for key, (name, factor) in SCORES.items():
+        difference = paired_difference(b[key], a[key])
+        summary_a, summary_b = summarize(a[key]), summarize(b[key])
+        interval = difference.summary.ci95
+        inside = (
+            "--"
+            if summary_a.ci95 is None or summary_b.n == 0
+            else ("yes" if summary_a.ci95[0] <= summary_b.mean <= summary_a.ci95[1] else "no")
+        )
+        rows.append(
+            [
+                name,
+                _text(a[key], factor),
+                _text(b[key], factor),
+                "--" if difference.summary.n == 0 else f"{difference.summary.mean * factor:+.3g}",
+                "--"
+                if interval is None
+                else f"[{interval[0] * factor:+.3g}, {interval[1] * factor:+.3g}]",
+                ", ".join(f"{d * factor:+.3g}" for d in difference.differences),
+                inside,
+            ]
+        )
+    count = len(first["replicates"])
+    return {
+        "title": f"{labels[1]} against {labels[0]}",
+        "columns": [
+            "Score",
+            f"{labels[0]}: mean ± std [95 % CI]",
+            f"{labels[1]}: mean ± std [95 % CI]",
+            f"{labels[1]} - {labels[0]}",
+            "95 % CI of the difference",
+            "per replicate",
+            f"{labels[1]}'s mean within {labels[0]}'s CI",
+        ],
+        "rows": rows,
+        "formats": {},
+        "notes": [
+            f"{count} replicates, paired by seed and scene instances; higher is better; "
+            "95 % CI: Student t over the replicates.",
+        ],
+    }
