@@ -9,5 +9,5 @@ loss_scales: [0]            # the online loss on the finest scale only
 split_replay: true          # replay batches encode only the replayed samples (rounding differs)
 channels_last: true         # convolutions in channels-last memory (sums in another order)
 adaptive_cycles:            # a learner's cycles on a frame stop once a step lowered its loss
-  enabled: true             # by less than 1 % (at most update_cycles)
-  min_relative_decrease: 0.01
+  enabled: true             # by less than 0.5 % (at most update_cycles): of the thresholds
+  min_relative_decrease: 0.005  # experiment=update_cycles tried, the most accurate

@@ -136,7 +136,7 @@ def test_the_fast_preset_is_the_exact_options_with_its_approximations_on():
         loss_scales=[0],
         split_replay=True,
         channels_last=True,
-        adaptive_cycles=AdaptiveCyclesOptions(enabled=True, min_relative_decrease=0.01),
+        adaptive_cycles=AdaptiveCyclesOptions(enabled=True, min_relative_decrease=0.005),
     )
     # one of its options set on the command line as well
     cycles = adaptation_options(
