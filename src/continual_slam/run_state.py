@@ -40,6 +40,20 @@ def save_run_state(state_dir: Path, strategy_state: dict, progress: StreamProgre
     )
 
 
+def saved_progress(state_dir: Path) -> StreamProgress | None:
+    """The progress of `state_dir` from progress.json alone (no weights read), or None.
+
+    progress.json is written after strategy.pt, so the state file holds at least these
+    scenes; a stale progress.json can only under-report them."""
+    path = Path(state_dir) / PROGRESS_FILE
+    if not path.is_file():
+        return None
+    try:
+        return StreamProgress(**json.loads(path.read_text()))
+    except (ValueError, TypeError) as error:
+        raise ValueError(f"{path} is not a continual_slam progress file: {error}") from None
+
+
 def load_run_state(state_dir: Path) -> tuple[dict, StreamProgress] | None:
     """(strategy state, progress) from `state_dir`, or None when no state was saved there."""
     path = Path(state_dir) / STATE_FILE

@@ -250,7 +250,9 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol
     strategy_cfgs = {
         s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
     }
-    again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
+    # a finished run is only read: nothing is built or deployed again
+    with mock.patch.object(runner, "run_adaptation", side_effect=AssertionError("deployed")):
+        again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
     assert {p: p.stat().st_mtime_ns for p in written} == written
     assert [r["errors"] for r in again["replicates"]] == [r["errors"] for r in result["replicates"]]
     assert again["summary"] == result["summary"]
@@ -281,7 +283,7 @@ def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
         calls.append((run_cfg.seed, output_dir))
         return output_dir / "pretrain" / "weights.pt"
 
-    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights):
+    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights, scenes):
         calls.append(("execute", run_cfg.seed, output_dir, weights))
         raise _Stop
 
@@ -307,3 +309,22 @@ def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
     else:
         weights = run / "pretrain" / "weights.pt"
         assert calls == [(cfg.seed, run), ("execute", cfg.seed, run / "replicate_0", weights)]
+
+
+def test_only_a_run_whose_saved_progress_has_every_scene_counts_as_finished(protocol_run, tmp_path):
+    cfg, path, _, _ = protocol_run
+    run_dir = tmp_path / "b-a"
+    source = path.parent / "replicate_0" / "runs" / "dual_c1" / "b-a"
+    (run_dir / "state").mkdir(parents=True)
+    for name in ("summary.json", "state/progress.json"):
+        (run_dir / name).write_bytes((source / name).read_bytes())
+    scenes = [instantiate(cfg.protocol.scenes[name]) for name in ("b", "a")]
+    assert runner._finished(run_dir, scenes)
+    assert not runner._finished(run_dir, scenes[:1])  # another stream in this folder
+    progress = json.loads((run_dir / "state" / "progress.json").read_text())
+    (run_dir / "state" / "scene_checkpoint.pt").touch()  # killed inside a later scene
+    assert not runner._finished(run_dir, scenes)
+    (run_dir / "state" / "scene_checkpoint.pt").unlink()
+    progress["completed_scenes"] = progress["completed_scenes"][:1]  # killed after scene 1
+    (run_dir / "state" / "progress.json").write_text(json.dumps(progress))
+    assert not runner._finished(run_dir, scenes)

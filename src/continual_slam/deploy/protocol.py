@@ -31,6 +31,7 @@ from continual_slam.deploy.pretraining import (
     pretrain_weights,
     wants_pretraining,
 )
+from continual_slam.deploy.stream import scene_folder_name
 from continual_slam.evaluation.continual_metrics import Stream, continual_scores, format_stream
 from continual_slam.evaluation.heading import heading_change_deg
 from continual_slam.evaluation.protocol import figures, report
@@ -54,6 +55,7 @@ from continual_slam.evaluation.protocol.replicates import (
 )
 from continual_slam.evaluation.statistics import paired_difference, summarize
 from continual_slam.provenance import git_revision
+from continual_slam.run_state import SCENE_CHECKPOINT_FILE, saved_progress
 
 log = logging.getLogger(__name__)
 
@@ -184,6 +186,19 @@ def _ablation_variants(cfg: DictConfig) -> list[Variant]:
     return fixed + [Variant(strategy, most, float(t)) for t in thresholds]
 
 
+def _finished(run_dir: Path, scenes: list) -> bool:
+    """True when run_dir's saved progress has every one of `scenes` done and nothing is left
+    in the middle of a scene, so the run need not be built again to be resumed."""
+    progress = saved_progress(run_dir / "state")
+    expected = [scene_folder_name(index, scene) for index, scene in enumerate(scenes)]
+    return (
+        progress is not None
+        and progress.completed_scenes == expected
+        and (run_dir / "summary.json").is_file()
+        and not (run_dir / "state" / SCENE_CHECKPOINT_FILE).exists()
+    )
+
+
 def _execute(
     cfg: DictConfig,
     strategy_cfgs: Mapping[str, DictConfig],
@@ -191,8 +206,10 @@ def _execute(
     runs: list[PlannedRun],
     output_dir: Path,
     weights: Path | None,
+    scenes: Mapping[str, object],
 ) -> tuple[dict[Stream, Path], list[dict]]:
-    """Run the planned runs in order; returns each stream's scene folder and a run record."""
+    """Run the planned runs in order (a finished one is only read); returns each stream's scene
+    folder and a run record. scenes: the replicate's scene objects by name."""
     run_dirs: dict[Stream, Path] = {}
     scene_dirs: dict[Stream, Path] = {}
     records = []
@@ -209,7 +226,10 @@ def _execute(
             "%s: %s (from %s)", variant.folder, format_stream(run.end), format_stream(run.start)
         )
         started = time.perf_counter()
-        summary_path = run_adaptation(run_cfg, run_dir)
+        if _finished(run_dir, [scenes[name] for name in run.scenes]):
+            summary_path = run_dir / "summary.json"
+        else:
+            summary_path = run_adaptation(run_cfg, run_dir)
         rows = json.loads(summary_path.read_text())["scenes"]
         for stream, row in zip(run.streams, rows, strict=True):
             scene_dirs[stream] = run_dir / "scenes" / row["scene"]
@@ -346,7 +366,7 @@ def _run_replicate(
     records = []
     for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
         scene_dirs, run_records = _execute(
-            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights
+            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights, scenes
         )
         records += [{"replicate": replicate.index, **record} for record in run_records]
         errors[variant] = {
