@@ -27,7 +27,8 @@ from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
 from continual_slam.registry import STRATEGIES
 from continual_slam.strategies import DualNetworkStrategy
 
-HEIGHT, WIDTH, CYCLES, FRAMES = 32, 96, 3, 6
+# two cycles and three triplets per scene: every reuse shows (within a frame, across triplets)
+HEIGHT, WIDTH, CYCLES, FRAMES = 32, 64, 2, 5
 REPLAY_ENVIRONMENTS = 2
 TOLERANCE = 1e-5
 LR = 1e-4
