@@ -23,7 +23,7 @@ from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend
 from continual_slam.strategies import DualNetworkStrategy, ExpertStrategy
 
-HEIGHT, WIDTH, FRAMES = 32, 64, 7
+HEIGHT, WIDTH, FRAMES = 32, 64, 5
 
 
 def _write_folder_scene(root: Path, seed: int, environment: str) -> FolderScene:

@@ -23,7 +23,7 @@ from continual_slam.slam import OdometryBackend
 from continual_slam.strategies import DualNetworkStrategy, ExpertStrategy
 
 SEEDS = (0, 1)
-SIZE = {"num_frames": 6, "height": 32, "width": 64}
+SIZE = {"num_frames": 4, "height": 32, "width": 64}  # two adapted frames per scene
 # values that vary between runs of the same computation
 TIMED = {"seconds_per_frame", "wall_seconds"}
 
