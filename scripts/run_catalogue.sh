@@ -20,9 +20,10 @@ run() {
 }
 
 run fixed 2 'protocol.strategies=[fixed]'
-run first 1 'protocol.strategies=[dual,dual_ewc,expert_distill]' &
+# two halves of about equal cost (per replicate: dual, dual_ewc cost about twice general)
+run first 1 'protocol.strategies=[dual,dual_ewc,expert_distill,general_der]' &
 first=$!
-run second 1 'protocol.strategies=[general,general_si,general_mas,general_agem,general_der]' &
+run second 1 'protocol.strategies=[general,general_si,general_mas,general_agem]' &
 second=$!
 status=0
 wait "$first" || status=$?
