@@ -5,7 +5,8 @@
 
 Per size, `rounds` times in turn: the authors' step (CL-SLAM 4ac27f6, dual, random inputs in
 their format), our exact step (`scripts/benchmark.py`, the fast path, bit-identical to the naive
-step) and our fast preset (`adaptation=fast`); each a fresh process with the same thread count,
+step), our fast preset (`adaptation=fast`) and the preset without adaptive update cycles (whose
+saving depends on the frames); each a fresh process with the same thread count,
 c, replayed environments, timed and warm-up frames. A program's figure is the median of its
 rounds' medians; the ratio is the authors' figure over ours. The 1-minute load average is taken
 before and after each size. Run it on an otherwise idle machine: with other work on the cores
@@ -26,8 +27,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 AUTHORS_TOOL = ROOT.parent / "shared" / "tools" / "authors_step.py"
-#: our two steps: the benchmark's extra arguments
-OURS = {"exact": [], "fast preset": ["adaptation=fast"]}
+#: our steps: the benchmark's extra arguments (the preset without its data-dependent part too)
+OURS = {
+    "exact": [],
+    "fast preset": ["adaptation=fast"],
+    "fast preset, fixed c": ["adaptation=fast", "adaptation.adaptive_cycles.enabled=false"],
+}
 
 
 def _json_line(command: list[str]) -> dict:
@@ -56,15 +61,20 @@ def measure(args) -> list[dict]:
         height, width = (int(v) for v in size.split("x"))
         commands = _commands(args, height, width)
         seconds: dict[str, list[float]] = {name: [] for name in commands}
+        steps: dict[str, list[float]] = {name: [] for name in commands}
         load_before = os.getloadavg()[0]
         for _ in range(args.rounds):
             for name, command in commands.items():
-                seconds[name].append(float(_json_line(command)["seconds_per_frame"]))
+                report = _json_line(command)
+                seconds[name].append(float(report["seconds_per_frame"]))
+                # the authors' step always takes c steps per network and frame
+                steps[name].append(float(report.get("update_steps_mean", args.cycles)))
                 print(f"{size} {name}: {seconds[name][-1]:.3f} s/frame", file=sys.stderr)
         rows.append(
             {
                 "size": size,
                 "seconds": seconds,
+                "steps": steps,
                 "load_average": [load_before, os.getloadavg()[0]],
             }
         )
@@ -79,23 +89,34 @@ def table(args, rows: list[dict]) -> dict:
         for name, values in row["seconds"].items():
             median = statistics.median(values)
             rounds = ", ".join(f"{v:.2f}" for v in values)
-            body.append([row["size"], name, median, rounds, authors / median])
+            steps = statistics.mean(row["steps"][name])
+            body.append([row["size"], name, median, rounds, steps, authors / median])
     loads = "; ".join(
         f"{row['size']}: {row['load_average'][0]:.2f} before, {row['load_average'][1]:.2f} after"
         for row in rows
     )
     return {
         "title": "Our online step beside the authors' (seconds per frame)",
-        "columns": ["Size", "Step", "s/frame", "s/frame per round", "Authors' s/frame over this"],
+        "columns": [
+            "Size",
+            "Step",
+            "s/frame",
+            "s/frame per round",
+            "Steps per learner and frame",
+            "Authors' s/frame over this",
+        ],
         "rows": body,
-        "formats": {"2": ".2f", "4": ".2f"},
+        "formats": {"2": ".2f", "4": ".2f", "5": ".2f"},
         "notes": [
             f"Dual, c = {args.cycles}, {args.replay} replayed environment(s), {args.threads} "
             f"threads, {args.frames} timed frames after {args.warmup} warm-up frame(s) per run; "
             f"the programs alternate, {args.rounds} rounds; a program's s/frame is the median of "
             "its rounds' medians. authors: ../shared/tools/authors_step.py (CL-SLAM 4ac27f6); "
             "exact: scripts/benchmark.py (the default fast path, bit-identical to the naive "
-            "step); fast preset: the same with adaptation=fast.",
+            "step); fast preset: the same with adaptation=fast; fixed c: without its adaptive "
+            "update cycles. Steps: optimiser steps per learner and timed frame (mean over the "
+            "rounds); the adaptive cycles' count depends on the frames, here the benchmark's "
+            "toy frames from random weights.",
             f"1-minute load average: {loads}.",
         ],
     }

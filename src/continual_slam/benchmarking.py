@@ -41,6 +41,7 @@ ENVIRONMENT = "bench"
 
 # the per-frame losses the online module logs for every adapting learner
 _LOSS_KEYS = ("/loss_first_cycle", "/loss_last_cycle")
+_STEPS_KEY = "/update_cycles"  # the optimiser steps a learner took on the frame
 
 
 class MemoryLogger(Logger):
@@ -130,7 +131,9 @@ class OnlineRun:
     seconds: per adapted frame, warm-up included; steps: (N, 4, 4) odometry T_prev_cur of the
     adapted frames; losses: (N, L) last-cycle loss of each updating learner per adapted frame;
     peak_rss_mb: the process's peak resident memory during the run (MiB); replay_environments:
-    how many other environments the buffer held (0 without a buffer).
+    how many other environments the buffer held (0 without a buffer); update_steps: per adapted
+    frame the optimiser steps per updating learner (their mean; c unless adaptive cycles stop
+    early).
     """
 
     seconds: list[float]
@@ -140,6 +143,7 @@ class OnlineRun:
     replay_environments: int
     peak_gpu_mb: float | None = None
     asynchronous: dict | None = None
+    update_steps: list[float] | None = None
 
 
 def compose_benchmark_config(
@@ -269,6 +273,11 @@ def run_online(
         replay_environments=replay_environments,
         peak_gpu_mb=torch.cuda.max_memory_allocated() / 2**20 if cuda else None,
         asynchronous=module.async_summary() or None,
+        update_steps=[
+            float(np.mean([v for k, v in m.items() if k.endswith(_STEPS_KEY)]))
+            for m in adapted
+            if any(k.endswith(_STEPS_KEY) for k in m)
+        ],
     )
 
 
@@ -302,6 +311,7 @@ class Timing:
     peak_rss_mb: float
     timed_frames: int
     peak_gpu_mb: float | None = None
+    update_steps_mean: float | None = None  # per learner and timed frame
 
     @classmethod
     def of(cls, runs: list[OnlineRun], warmup: int) -> Timing:
@@ -309,6 +319,7 @@ class Timing:
         if not timed:
             raise ValueError(f"no frame left to time after {warmup} warm-up frames")
         gpu = [run.peak_gpu_mb for run in runs if run.peak_gpu_mb is not None]
+        steps = [s for run in runs for s in (run.update_steps or [])[warmup:]]
         return cls(
             seconds_per_frame=statistics.median(timed),
             min=min(timed),
@@ -316,6 +327,7 @@ class Timing:
             peak_rss_mb=max(run.peak_rss_mb for run in runs),
             timed_frames=len(timed),
             peak_gpu_mb=max(gpu) if gpu else None,
+            update_steps_mean=float(np.mean(steps)) if steps else None,
         )
 
     def to_dict(self) -> dict:

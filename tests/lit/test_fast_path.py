@@ -288,6 +288,7 @@ def test_benchmark_report_compares_with_the_naive_path():
     assert report["max_abs_pose_diff"] <= TOLERANCE and report["max_abs_loss_diff"] <= TOLERANCE
     # (1 warm-up + 2 timed frames) x 2 learners x first / last cycle
     assert report["losses_compared"] == 3 * 2 * 2
+    assert report["update_steps_mean"] == 2.0  # fixed c: every learner takes its two steps
 
 
 def test_benchmark_reports_the_asynchronous_mode():
