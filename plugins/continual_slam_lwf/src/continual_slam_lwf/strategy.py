@@ -11,14 +11,12 @@ own: a strategy loaded from a state rebuilds the identical teacher when the next
 
 from __future__ import annotations
 
-import torch
-import torch.nn.functional as F
 from continual_slam.data.types import Triplet
-from continual_slam.learning import Learner, TripletPrediction, clone_networks
+from continual_slam.learning import Learner, TripletPrediction
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.strategies import ContinualStrategy, SceneInfo
-from continual_slam.strategies.addons.outputs import NetworkOutputs, network_outputs
-from torch import Tensor, nn
+from continual_slam.strategies.addons.outputs import FrozenTeacher, distillation_l1
+from torch import Tensor
 
 
 class LwfStrategy(ContinualStrategy):
@@ -29,8 +27,7 @@ class LwfStrategy(ContinualStrategy):
         if distillation_weight < 0:
             raise ValueError(f"distillation_weight must be >= 0, got {distillation_weight}")
         self.distillation_weight = distillation_weight
-        self.teacher: nn.ModuleDict | None = None
-        self._cached: tuple[Triplet, NetworkOutputs] | None = None
+        self.teacher: FrozenTeacher | None = None
 
     def build_learners(self, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Learner]:
         return {"network": self.make_learner("network", depth_net, pose_net)}
@@ -40,54 +37,22 @@ class LwfStrategy(ContinualStrategy):
 
     def on_scene_start(self, scene: SceneInfo) -> None:
         super().on_scene_start(scene)
-        network = self.learners["network"]
-        # A deep copy lands on the network's device (the run has moved it there by now).
-        depth_net, pose_net = clone_networks(network.depth_net, network.pose_net)
-        self.teacher = nn.ModuleDict({"depth_net": depth_net, "pose_net": pose_net})
-        self.teacher.eval().requires_grad_(False)
-        self._cached = None
+        self.teacher = FrozenTeacher(self.learners["network"])
 
     def scene_state_dict(self) -> dict:
         return {**super().scene_state_dict(), "teacher": self.teacher.state_dict()}
 
     def load_scene_state_dict(self, state: dict) -> None:
         super().load_scene_state_dict(state)
-        network = self.learners["network"]
-        depth_net, pose_net = clone_networks(network.depth_net, network.pose_net)
-        self.teacher = nn.ModuleDict({"depth_net": depth_net, "pose_net": pose_net})
-        self.teacher.load_state_dict(state["teacher"], strict=True)
-        self.teacher.eval().requires_grad_(False)
-        self._cached = None
+        self.teacher = FrozenTeacher(self.learners["network"], state["teacher"])
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         if self.teacher is None:
             raise RuntimeError("LwfStrategy.extra_loss runs inside a scene (after on_scene_start)")
         if self.distillation_weight == 0:
             return prediction.terms.total.new_zeros(())
-        student = network_outputs(
-            prediction.depth, prediction.pose_earlier_target, prediction.pose_target_later
-        )
-        teacher = self._teacher_outputs(batch)
-        terms = torch.stack([F.l1_loss(s, t) for s, t in zip(student, teacher, strict=True)])
-        return self.distillation_weight * terms.sum()
-
-    def _teacher_outputs(self, batch: Triplet) -> NetworkOutputs:
-        # The update cycles of a frame share one batch object and the teacher never changes
-        # within a scene, so one teacher pass per frame suffices; holding the batch keeps the
-        # identity check sound.
-        if self._cached is None or self._cached[0] is not batch:
-            assert self.teacher is not None
-            depth_net, pose_net = self.teacher["depth_net"], self.teacher["pose_net"]
-            with torch.no_grad():
-                outputs = network_outputs(
-                    depth_net(batch.target),
-                    pose_net(batch.earlier, batch.target),
-                    pose_net(batch.target, batch.later),
-                )
-            self._cached = (batch, outputs)
-        return self._cached[1]
+        return self.distillation_weight * distillation_l1(prediction, self.teacher.outputs(batch))
 
     def on_scene_end(self, scene: SceneInfo) -> None:
         self.teacher = None
-        self._cached = None
         super().on_scene_end(scene)

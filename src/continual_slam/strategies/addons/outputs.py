@@ -1,12 +1,14 @@
-"""The network outputs that output-based add-ons (MAS, distillation) compare."""
+"""The network outputs that output-based add-ons (MAS, distillation, DER) compare, and the
+frozen teacher that distillation compares them with."""
 
 from __future__ import annotations
 
 import torch
-from torch import Tensor
+import torch.nn.functional as F
+from torch import Tensor, nn
 
 from continual_slam.data.types import Triplet
-from continual_slam.learning import Learner
+from continual_slam.learning import Learner, TripletPrediction, clone_networks
 from continual_slam.networks import DepthOutput, PoseOutput
 
 NetworkOutputs = tuple[Tensor, Tensor, Tensor]
@@ -24,10 +26,42 @@ def network_outputs(
     )
 
 
-def learner_outputs(learner: Learner, batch: Triplet) -> NetworkOutputs:
-    """The learner's `network_outputs` on a batch (with gradients unless disabled)."""
+def learner_outputs(learner: Learner | FrozenTeacher, batch: Triplet) -> NetworkOutputs:
+    """The `network_outputs` of a learner's (or a teacher's) depth_net and pose_net on a batch
+    (with gradients unless disabled)."""
     return network_outputs(
         learner.depth_net(batch.target),
         learner.pose_net(batch.earlier, batch.target),
         learner.pose_net(batch.target, batch.later),
     )
+
+
+def distillation_l1(prediction: TripletPrediction, teacher: NetworkOutputs) -> Tensor:
+    """|D_s - D_t|_1 + |t_s - t_t|_1 + |r_s - r_t|_1: mean absolute differences of the
+    prediction's `network_outputs` from the teacher's."""
+    student = network_outputs(
+        prediction.depth, prediction.pose_earlier_target, prediction.pose_target_later
+    )
+    return torch.stack([F.l1_loss(s, t) for s, t in zip(student, teacher, strict=True)]).sum()
+
+
+class FrozenTeacher(nn.Module):
+    """A frozen copy of a learner's networks (its weights now, or `weights`: a state_dict of a
+    FrozenTeacher) and its outputs on a batch. A frame's update cycles share one batch object and
+    the teacher never changes, so `outputs` runs the teacher once per frame (holding the batch
+    keeps the identity check sound)."""
+
+    def __init__(self, learner: Learner, weights: dict | None = None) -> None:
+        super().__init__()
+        # A deep copy lands on the learner's device (the run has moved it there by now).
+        self.depth_net, self.pose_net = clone_networks(learner.depth_net, learner.pose_net)
+        if weights is not None:
+            self.load_state_dict(weights, strict=True)
+        self.eval().requires_grad_(False)
+        self._cached: tuple[Triplet, NetworkOutputs] | None = None
+
+    def outputs(self, batch: Triplet) -> NetworkOutputs:
+        if self._cached is None or self._cached[0] is not batch:
+            with torch.no_grad():
+                self._cached = (batch, learner_outputs(self, batch))
+        return self._cached[1]
