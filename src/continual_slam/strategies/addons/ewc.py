@@ -11,13 +11,11 @@ EWC with one penalty per scene summed, gamma < 1 online EWC's decaying Fisher.
 
 from __future__ import annotations
 
-import torch
 from torch import Tensor
 
 from continual_slam.learning import Learner
 from continual_slam.registry import ADDONS
-from continual_slam.strategies.addons.base import trainable_parameters
-from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon
+from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon, SceneMean
 from continual_slam.strategies.base import SceneInfo
 
 
@@ -32,37 +30,27 @@ class EwcAddon(QuadraticPenaltyAddon):
             raise ValueError("ewc_lambda must be >= 0 and fisher_decay in [0, 1]")
         super().__init__(weight=0.5 * ewc_lambda, decay=fisher_decay)
         self.ewc_lambda = ewc_lambda
-        self._scene_fisher: dict[str, Tensor] = {}
-        self._scene_updates = 0
+        self._scene_fisher = SceneMean()  # F_scene: squared gradients per update
 
     def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
-        self._scene_fisher = {
-            n: torch.zeros_like(p) for n, p in trainable_parameters(learner).items()
-        }
-        self._scene_updates = 0
+        self._scene_fisher.reset(learner)
 
     def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
         # The penalty's own gradient is in them too; it is zero at the anchor and small near it,
         # and leaving it in keeps this free of a second backward pass.
-        for name, gradient in gradients.items():
-            self._scene_fisher[name] += gradient.detach() ** 2
-        self._scene_updates += 1
+        self._scene_fisher.add({name: g.detach() ** 2 for name, g in gradients.items()})
         return gradients
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
-        if self._scene_updates:
-            updates = self._scene_updates
-            self.consolidate(learner, {n: f / updates for n, f in self._scene_fisher.items()})
+        fisher = self._scene_fisher.mean()
+        if fisher is not None:
+            self.consolidate(learner, fisher)
 
     def scene_state_dict(self) -> dict:
-        return {
-            "scene_fisher": {k: v.clone() for k, v in self._scene_fisher.items()},
-            "scene_updates": self._scene_updates,
-        }
+        return self._scene_fisher.state_dict()
 
     def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
-        self._scene_fisher = {k: v.clone() for k, v in state["scene_fisher"].items()}
-        self._scene_updates = int(state["scene_updates"])
+        self._scene_fisher.load_state_dict(state)
 
 
 @ADDONS.register("online_ewc")

@@ -21,7 +21,7 @@ from continual_slam.learning import Learner
 from continual_slam.registry import ADDONS
 from continual_slam.strategies.addons.base import trainable_parameters
 from continual_slam.strategies.addons.outputs import learner_outputs
-from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon
+from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon, SceneMean
 from continual_slam.strategies.base import SceneInfo
 
 
@@ -48,29 +48,21 @@ class MasAddon(QuadraticPenaltyAddon):
             raise ValueError("mas_lambda must be >= 0")
         super().__init__(weight=mas_lambda)
         self.mas_lambda = mas_lambda
-        self._scene_sum: dict[str, Tensor] = {}
-        self._scene_frames = 0
+        self._scene_sensitivity = SceneMean()  # Omega_scene: per frame
 
     def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
-        self._scene_sum = {n: torch.zeros_like(p) for n, p in trainable_parameters(learner).items()}
-        self._scene_frames = 0
+        self._scene_sensitivity.reset(learner)
 
     def after_frame(self, learner: Learner, online: Triplet) -> None:
-        for name, sensitivity in output_sensitivity(learner, online).items():
-            self._scene_sum[name] += sensitivity
-        self._scene_frames += 1
+        self._scene_sensitivity.add(output_sensitivity(learner, online))
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
-        if self._scene_frames:
-            frames = self._scene_frames
-            self.consolidate(learner, {n: s / frames for n, s in self._scene_sum.items()})
+        sensitivity = self._scene_sensitivity.mean()
+        if sensitivity is not None:
+            self.consolidate(learner, sensitivity)
 
     def scene_state_dict(self) -> dict:
-        return {
-            "scene_sum": {k: v.clone() for k, v in self._scene_sum.items()},
-            "scene_frames": self._scene_frames,
-        }
+        return self._scene_sensitivity.state_dict()
 
     def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
-        self._scene_sum = {k: v.clone() for k, v in state["scene_sum"].items()}
-        self._scene_frames = int(state["scene_frames"])
+        self._scene_sensitivity.load_state_dict(state)

@@ -8,6 +8,7 @@ scene end the penalty is zero. The methods differ in how they estimate Omega_sce
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
@@ -57,3 +58,32 @@ class QuadraticPenaltyAddon(StrategyAddon):
     def load_state_dict(self, state: dict) -> None:
         self.importance = {k: v.clone() for k, v in state["importance"].items()}
         self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
+
+
+class SceneMean:
+    """A per-parameter mean over one scene's samples (EWC: squared gradients per update; MAS:
+    output sensitivities per frame): `reset` at the scene start, `add` per sample, `mean` at the
+    scene end (None without samples). Its state belongs to the in-scene checkpoint."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, Tensor] = {}
+        self.count = 0
+
+    def reset(self, learner: Learner) -> None:
+        self.sums = {n: torch.zeros_like(p) for n, p in trainable_parameters(learner).items()}
+        self.count = 0
+
+    def add(self, samples: dict[str, Tensor]) -> None:
+        for name, sample in samples.items():
+            self.sums[name] += sample
+        self.count += 1
+
+    def mean(self) -> dict[str, Tensor] | None:
+        return {n: s / self.count for n, s in self.sums.items()} if self.count else None
+
+    def state_dict(self) -> dict:
+        return {"sums": {k: v.clone() for k, v in self.sums.items()}, "count": self.count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sums = {k: v.clone() for k, v in state["sums"].items()}
+        self.count = int(state["count"])
