@@ -41,7 +41,7 @@ ENVIRONMENT = "bench"
 
 # the per-frame losses the online module logs for every adapting learner
 _LOSS_KEYS = ("/loss_first_cycle", "/loss_last_cycle")
-_STEPS_KEY = "/update_cycles"  # the optimiser steps a learner took on the frame
+_STEPS_KEY = "/update_steps"  # the optimiser steps a learner took on the frame
 
 
 class MemoryLogger(Logger):

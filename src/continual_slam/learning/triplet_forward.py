@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import torch
@@ -72,8 +73,10 @@ def forward_triplet(
     """
     features = TripletFeatures() if features is None else features
     seen = triplet if network_input is None else network_input
-    autocast = torch.autocast(
-        triplet.target.device.type, dtype=autocast_dtype, enabled=autocast_dtype is not None
+    autocast = (
+        contextlib.nullcontext()
+        if autocast_dtype is None
+        else torch.autocast(triplet.target.device.type, dtype=autocast_dtype)
     )
     with autocast:
         if features.depth is None:

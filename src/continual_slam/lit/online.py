@@ -398,7 +398,7 @@ class OnlineAdaptationModule(L.LightningModule):
             losses[learner.name] = CycleLosses(
                 float(first_losses[learner.name]), float(loss.detach()), steps
             )
-            metrics[f"adapt/{learner.name}/update_cycles"] = float(steps)
+            metrics[f"adapt/{learner.name}/update_steps"] = float(steps)
             metrics[f"adapt/{learner.name}/photometric"] = float(
                 prediction.terms.photometric.detach()
             )
