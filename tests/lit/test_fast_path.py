@@ -20,6 +20,7 @@ from continual_slam.benchmarking import (
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.learning import clone_networks
 from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
 from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
@@ -146,8 +147,20 @@ def test_fast_and_naive_paths_give_the_same_poses_losses_and_weights(name, optio
     _assert_same_results(fast_strategy, fast, naive_strategy, naive, atol)
 
 
+class _OwnEncodersDual(DualNetworkStrategy):
+    """The dual network with the expert's own copies of the frozen encoders (as a strategy whose
+    learners load their networks separately has): the cache finds them identical by weight."""
+
+    def build_learners(self, depth_net, pose_net):
+        expert_depth, expert_pose = clone_networks(depth_net, pose_net)
+        return {
+            "generalizer": self.make_learner("generalizer", depth_net, pose_net),
+            "expert": self.make_learner("expert", expert_depth, expert_pose),
+        }
+
+
 def test_dual_encodes_each_batch_once_per_frame_and_the_experts_pairs_once():
-    strategy = _strategy("dual")
+    strategy = _strategy(_OwnEncodersDual)
     calls = _EncoderCalls(strategy)
     _deploy(strategy, True, scenes=(1,))
     adapted = FRAMES - 2
@@ -160,14 +173,23 @@ def test_dual_encodes_each_batch_once_per_frame_and_the_experts_pairs_once():
         "expert.depth_net": adapted,
         "expert.pose_net": 1 + 2 + (adapted - 1),
     }
-    naive_strategy = _strategy("dual")
+    naive_strategy = _strategy(_OwnEncodersDual)
     naive_calls = _EncoderCalls(naive_strategy)
     _deploy(naive_strategy, False, scenes=(1,))
     assert naive_calls.images["expert.depth_net"] == adapted * CYCLES
+    # The dual network itself shares the frozen encoder modules (both hooks count every call
+    # of one module): the same passes in all.
+    shared = _strategy("dual")
+    shared_calls = _EncoderCalls(shared)
+    _deploy(shared, True, scenes=(1,))
+    for net in ("depth_net", "pose_net"):
+        total = calls.images[f"generalizer.{net}"] + calls.images[f"expert.{net}"]
+        assert shared_calls.images[f"generalizer.{net}"] == total
+        assert shared_calls.images[f"expert.{net}"] == total
 
 
 def test_split_replay_encodes_each_online_image_once_for_both_learners():
-    strategy = _strategy("dual")
+    strategy = _strategy(_OwnEncodersDual)
     calls = _EncoderCalls(strategy)
     _deploy(strategy, SPLIT, scenes=(1,))
     adapted = FRAMES - 2
@@ -182,7 +204,7 @@ def test_split_replay_encodes_each_online_image_once_for_both_learners():
     }
 
 
-class _DivergedDual(DualNetworkStrategy):
+class _DivergedDual(_OwnEncodersDual):
     """The expert's depth encoder differs from the generalizer's after the scene start."""
 
     def on_scene_start(self, scene) -> None:
@@ -215,7 +237,7 @@ class _ChangeEncoderMidScene(L.Callback):
 
 @pytest.mark.parametrize("options", [FastPathOptions(), SPLIT], ids=["default", "split_replay"])
 def test_weights_written_mid_scene_invalidate_cached_features(options):
-    fast_strategy, naive_strategy = _strategy("dual"), _strategy("dual")
+    fast_strategy, naive_strategy = _strategy(_OwnEncodersDual), _strategy(_OwnEncodersDual)
     fast = _deploy(fast_strategy, options, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
     naive = _deploy(naive_strategy, False, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
     _assert_same_results(fast_strategy, fast, naive_strategy, naive)

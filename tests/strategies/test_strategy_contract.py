@@ -6,10 +6,13 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
-from continual_slam.buffers import ReplaySample
+from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.triplets import SceneTriplets
+from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES
+from continual_slam.run_state import StreamProgress, load_run_state, save_run_state
 from continual_slam.strategies import SceneInfo
+from continual_slam.strategies.addons.outputs import FrozenTeacher
 
 STRATEGY_NAMES = STRATEGIES.names()
 
@@ -83,6 +86,36 @@ def test_dual_expert_and_generalizer_diverge_and_expert_restarts_from_generalize
     assert not strategy.learners["expert"].optimizer.state
 
 
+@pytest.mark.parametrize("freeze_encoders", [True, False])
+def test_dual_learners_share_their_encoders_exactly_when_they_are_frozen(tmp_path, freeze_encoders):
+    torch.manual_seed(0)
+    strategy = STRATEGIES.get("dual")(
+        DepthNet(),
+        PoseNet(),
+        optimizer=torch.optim.Adam,
+        buffer=UnboundedBuffer(seed=0),
+        freeze_encoders=freeze_encoders,
+    )
+    generalizer, expert = strategy.learners["generalizer"], strategy.learners["expert"]
+    for network in ("depth_net", "pose_net"):
+        shared = getattr(expert, network).encoder is getattr(generalizer, network).encoder
+        assert shared == freeze_encoders
+        assert getattr(expert, network).decoder is not getattr(generalizer, network).decoder
+    teacher = FrozenTeacher(generalizer)  # a distillation teacher shares them the same way
+    assert (teacher.pose_net.encoder is generalizer.pose_net.encoder) == freeze_encoders
+    assert teacher.depth_net.decoder is not generalizer.depth_net.decoder
+    # a saved state holds shared encoders once: the loaded tensors share one storage again
+    save_run_state(tmp_path, strategy.state_dict(), StreamProgress())
+    learners = load_run_state(tmp_path)[0]["learners"]
+    key = "depth_net.encoder.resnet.conv1.weight"
+    pointers = {learners[n]["weights"][key].untyped_storage().data_ptr() for n in learners}
+    assert len(pointers) == (1 if freeze_encoders else 2)
+    # the expert's restart copies the generalizer's weights; a shared encoder onto itself
+    expert.copy_weights_from(generalizer)
+    copied, source = expert.state_dict(), generalizer.state_dict()
+    assert all(torch.equal(copied[k], source[k]) for k in source)
+
+
 @pytest.mark.parametrize("name", STRATEGY_NAMES)
 def test_state_round_trip_reproduces_the_next_scene_exactly(name):
     first = make_strategy(name, seed=0)
@@ -112,7 +145,5 @@ def test_state_from_another_strategy_is_refused():
 
 def test_replaying_strategy_without_buffer_is_refused():
     cls = STRATEGIES.get("dual")
-    from continual_slam.networks import DepthNet, PoseNet
-
     with pytest.raises(ValueError, match="needs a replay buffer"):
         cls(DepthNet(), PoseNet(), optimizer=torch.optim.Adam, buffer=None)

@@ -74,6 +74,20 @@ class Learner(nn.Module):
             self.optimizer.load_state_dict(copy.deepcopy(state["optimizer"]))
 
 
-def clone_networks(depth_net: DepthNet, pose_net: PoseNet) -> tuple[DepthNet, PoseNet]:
-    """Independent copies (a second learner must not share parameters with the first)."""
-    return copy.deepcopy(depth_net), copy.deepcopy(pose_net)
+def clone_networks(
+    depth_net: DepthNet, pose_net: PoseNet, share_encoders: bool = False
+) -> tuple[DepthNet, PoseNet]:
+    """Copies of both networks for a second learner: independent parameters, except that with
+    `share_encoders` the copies use the originals' encoder modules themselves.
+
+    Share only encoders that stay frozen in both: they never change, so one set of weights
+    serves both learners in memory, and a saved state holding both stores it once (torch.save
+    writes a storage shared by several tensors once).
+    """
+    return _copy(depth_net, share_encoders), _copy(pose_net, share_encoders)
+
+
+def _copy(network: DepthNet | PoseNet, share_encoder: bool) -> DepthNet | PoseNet:
+    # deepcopy reuses whatever its memo already maps: the encoder, when it is shared
+    memo = {id(network.encoder): network.encoder} if share_encoder else {}
+    return copy.deepcopy(network, memo)

@@ -36,7 +36,7 @@ from continual_slam.data.types import Triplet
 from continual_slam.learning import Learner, TripletFeatures
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
-from continual_slam.networks import DepthNet, PoseNet
+from continual_slam.networks import DepthNet, PoseNet, is_frozen
 
 #: (t-2, t-1, t): the scene's frame indices of the online triplet
 FrameIndices = tuple[int, int, int]
@@ -88,13 +88,6 @@ class FastPathOptions:
     def caches(self) -> bool:
         """Whether anything is computed once and reused (the memory format aside)."""
         return self.encoder_features or self.identity_errors
-
-
-def is_frozen(module: nn.Module) -> bool:
-    """True when no parameter takes gradients and the module (batch norm) is in eval mode."""
-    return not any(p.requires_grad for p in module.parameters()) and not any(
-        m.training for m in module.modules()
-    )
 
 
 def same_weights(a: nn.Module, b: nn.Module) -> bool:

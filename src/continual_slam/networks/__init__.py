@@ -11,7 +11,7 @@ from continual_slam.networks.checkpoints import (
 )
 from continual_slam.networks.depth_decoder import DepthDecoder
 from continual_slam.networks.depth_net import DepthNet, DepthOutput
-from continual_slam.networks.freezing import set_requires_grad
+from continual_slam.networks.freezing import is_frozen, set_requires_grad
 from continual_slam.networks.pose_decoder import PoseDecoder
 from continual_slam.networks.pose_net import PoseNet, PoseOutput
 from continual_slam.networks.resnet_encoder import ResNetEncoder
@@ -24,6 +24,7 @@ __all__ = [
     "PoseNet",
     "PoseOutput",
     "ResNetEncoder",
+    "is_frozen",
     "load_clslam_weights",
     "load_monodepth2_weights",
     "load_weights",

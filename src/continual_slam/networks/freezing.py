@@ -12,3 +12,10 @@ def set_requires_grad(module: nn.Module, flag: bool) -> None:
     for parameter in module.parameters():
         parameter.requires_grad_(flag)
     module.train(flag)
+
+
+def is_frozen(module: nn.Module) -> bool:
+    """True when no parameter takes gradients and the module (batch norm) is in eval mode."""
+    return not any(p.requires_grad for p in module.parameters()) and not any(
+        m.training for m in module.modules()
+    )

@@ -23,7 +23,10 @@ class DualNetworkStrategy(ContinualStrategy):
     uses_replay = True
 
     def build_learners(self, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Learner]:
-        expert_depth, expert_pose = clone_networks(depth_net, pose_net)
+        # frozen encoders never change: the expert uses the generalizer's
+        expert_depth, expert_pose = clone_networks(
+            depth_net, pose_net, share_encoders=self.freeze_encoders
+        )
         return {
             "generalizer": self.make_learner("generalizer", depth_net, pose_net),
             "expert": self.make_learner("expert", expert_depth, expert_pose),

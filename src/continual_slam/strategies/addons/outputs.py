@@ -9,7 +9,7 @@ from torch import Tensor, nn
 
 from continual_slam.data.types import Triplet
 from continual_slam.learning import Learner, TripletPrediction, clone_networks
-from continual_slam.networks import DepthOutput, PoseOutput
+from continual_slam.networks import DepthOutput, PoseOutput, is_frozen
 
 NetworkOutputs = tuple[Tensor, Tensor, Tensor]
 
@@ -53,8 +53,12 @@ class FrozenTeacher(nn.Module):
 
     def __init__(self, learner: Learner, weights: dict | None = None) -> None:
         super().__init__()
-        # A deep copy lands on the learner's device (the run has moved it there by now).
-        self.depth_net, self.pose_net = clone_networks(learner.depth_net, learner.pose_net)
+        # A deep copy lands on the learner's device (the run has moved it there by now); the
+        # learner's frozen encoders are the teacher's too.
+        frozen = is_frozen(learner.depth_net.encoder) and is_frozen(learner.pose_net.encoder)
+        self.depth_net, self.pose_net = clone_networks(
+            learner.depth_net, learner.pose_net, share_encoders=frozen
+        )
         if weights is not None:
             self.load_state_dict(weights, strict=True)
         self.eval().requires_grad_(False)
