@@ -29,6 +29,8 @@ outputs:
   video: false              # per scene overlay.mp4: input, depth and the path so far, one video
                             # frame per used frame (its frames are files until the scene ends,
                             # so a killed run keeps them; continual_slam.evaluation.overlay)
+  figures: true             # per scene trajectory.png and diagnostics.png, per run summary.png;
+                            # false leaves them out (long sweeps), not the files they show
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never

@@ -31,10 +31,11 @@ TWO_SCENES = [
 ]
 
 
-def _config(overrides: list[str], scene_seeds=(0, 1)):
+def _config(overrides: list[str], scene_seeds=(0, 1), figures: bool = False):
     cfg = compose_config("train", overrides)
     with open_dict(cfg):
         cfg.trainer.enable_progress_bar = False
+        cfg.outputs.figures = figures
         cfg.stream.scenes = [
             {**cfg.dataset, "seed": s, "environment": f"env{s}"} for s in scene_seeds
         ]
@@ -42,7 +43,7 @@ def _config(overrides: list[str], scene_seeds=(0, 1)):
 
 
 def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
-    cfg = _config(TWO_SCENES + ["strategy=dual"])
+    cfg = _config(TWO_SCENES + ["strategy=dual"], figures=True)
     summary_path = run_adaptation(cfg, tmp_path, command="python train.py (test)")
     content = json.loads(summary_path.read_text())
     summary = content["scenes"]
@@ -88,6 +89,9 @@ def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path):
     assert (uninterrupted / "scenes/01_env1_toy_01/trajectory.txt").read_text() == (
         interrupted / "scenes/01_env1_toy_01/trajectory.txt"
     ).read_text()
+    # outputs.figures=false (these runs): no PNG figure, the files they are drawn from all there
+    assert not list(uninterrupted.rglob("*.png"))
+    assert (uninterrupted / "scenes/01_env1_toy_01/frames.csv").is_file()
 
 
 def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):

@@ -31,6 +31,7 @@ TINY = [
     "adaptation.update_cycles=1",
     "pretraining.steps=2",
     "pretraining.batch_size=2",
+    "outputs.figures=false",
 ]
 
 

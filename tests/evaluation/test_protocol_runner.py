@@ -36,6 +36,7 @@ TINY = [
     "pretraining.steps=2",
     "pretraining.batch_size=2",
     "trainer.enable_progress_bar=false",
+    "outputs.figures=false",  # per-run figures (tests/cli/test_adapt_run.py), not the protocol's
 ]
 STRATEGIES = ["dual", "fixed"]
 LENGTHS_M = [1.0, 2.0]

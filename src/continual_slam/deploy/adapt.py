@@ -120,6 +120,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
         trainer=make_trainer,
         start_step=start_step,
         overlay_video=bool(cfg.outputs.video),
+        figures=bool(cfg.outputs.figures),
     )
 
 

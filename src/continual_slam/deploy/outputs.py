@@ -3,7 +3,8 @@ KITTI format, frame_indices.txt, metrics.json, trajectory.png, ground_truth.txt 
 has ground truth, the per-frame frames.csv and diagnostics.png, the SLAM backend's outputs,
 overlay.mp4 with outputs.video) and
 per run summary.json, summary.png and the printed table; the scene scalars, the frames table and
-the figures also reach the loggers (W&B, CSV)."""
+the figures also reach the loggers (W&B, CSV). Without figures (outputs.figures=false) the three
+PNG files are left out; the files they are drawn from are written all the same."""
 
 from __future__ import annotations
 
@@ -31,11 +32,15 @@ from continual_slam.provenance import git_revision
 
 
 class RunWriter:
-    """Writes a run folder; `summary` holds one row per finished scene (read back on resume)."""
+    """Writes a run folder; `summary` holds one row per finished scene (read back on resume).
+    `figures`: draw trajectory.png, diagnostics.png and summary.png."""
 
-    def __init__(self, output_dir: Path, loggers: list[Logger] | None = None) -> None:
+    def __init__(
+        self, output_dir: Path, loggers: list[Logger] | None = None, figures: bool = True
+    ) -> None:
         self.output_dir = Path(output_dir)
         self.loggers = list(loggers or [])
+        self.figures = figures
         path = self.output_dir / "summary.json"
         self.summary: list[dict] = json.loads(path.read_text())["scenes"] if path.exists() else []
 
@@ -44,14 +49,14 @@ class RunWriter:
     ) -> dict:
         """All of one finished scene's files and logged values; returns its metrics."""
         folder = self.output_dir / "scenes" / folder_name
-        metrics = write_scene_outputs(folder, module, scene, wall_s)
+        metrics = write_scene_outputs(folder, module, scene, wall_s, self.figures)
         for logger in self.loggers:
             logger.log_metrics(
                 {f"scene/{k}": v for k, v in metrics.items() if isinstance(v, int | float)},
                 step=step,
             )
-        columns, rows = write_frame_diagnostics(folder, module, scene)
-        log_frame_diagnostics(self.loggers, folder, columns, rows, step)
+        columns, rows = write_frame_diagnostics(folder, module, scene, self.figures)
+        log_frame_diagnostics(self.loggers, folder, columns, rows, step, self.figures)
         write_overlay_video(folder)  # when the scene recorded its frames
         self.summary.append({"scene": folder_name, **metrics})
         return metrics
@@ -71,7 +76,7 @@ class RunWriter:
 
     def finish(self) -> None:
         """summary.png (to the loggers too) and the summary table on the console."""
-        if self.summary:
+        if self.summary and self.figures:
             figure = self.output_dir / "summary.png"
             plot_run_summary(figure, self.output_dir / "scenes", self.summary)
             for logger in self.loggers:
@@ -80,8 +85,11 @@ class RunWriter:
         print(format_summary_table(self.summary))
 
 
-def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wall_s: float) -> dict:
-    """Trajectory, frame indices, metrics.json and trajectory.png of one finished scene."""
+def write_scene_outputs(
+    folder: Path, module: OnlineAdaptationModule, scene, wall_s: float, figure: bool = True
+) -> dict:
+    """Trajectory, frame indices, metrics.json and (with `figure`) trajectory.png of one
+    finished scene."""
     folder.mkdir(parents=True, exist_ok=True)
     frame_indices, pred_T_world_cam = module.slam.trajectory()
     atomic_write_bytes(folder / "trajectory.txt", format_kitti_poses(pred_T_world_cam).encode())
@@ -129,34 +137,42 @@ def write_scene_outputs(folder: Path, module: OnlineAdaptationModule, scene, wal
             }
         )
     atomic_write_bytes(folder / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
-    plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
+    if figure:
+        plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
     return metrics
 
 
 def write_frame_diagnostics(
-    folder: Path, module: OnlineAdaptationModule, scene
+    folder: Path, module: OnlineAdaptationModule, scene, figure: bool = True
 ) -> tuple[list[str], list[list]]:
-    """frames.csv and diagnostics.png of one finished scene (ground-truth steps where the scene
-    has ground truth); returns the CSV's columns and rows."""
+    """frames.csv and (with `figure`) diagnostics.png of one finished scene (ground-truth steps
+    where the scene has ground truth); returns the CSV's columns and rows."""
     records = module.frame_records
     gt_T_world_cam = getattr(scene, "ground_truth_T_world_cam", None)
     if gt_T_world_cam is not None:
         records = with_ground_truth_steps(records, gt_T_world_cam)
     learners = [learner.name for learner in module.strategy.updating_learners()]
     write_frames_csv(folder / "frames.csv", records, learners)
-    plot_frame_diagnostics(folder / "diagnostics.png", records, learners, folder.name)
+    if figure:
+        plot_frame_diagnostics(folder / "diagnostics.png", records, learners, folder.name)
     return frames_table(records, learners)
 
 
 def log_frame_diagnostics(
-    loggers: list[Logger], folder: Path, columns: list[str], rows: list[list], step: int
+    loggers: list[Logger],
+    folder: Path,
+    columns: list[str],
+    rows: list[list],
+    step: int,
+    figure: bool = True,
 ) -> None:
-    """The scene's frames.csv as a W&B table and its diagnostics.png as an image (the
-    per-frame scalars reached every logger while the scene ran)."""
+    """The scene's frames.csv as a W&B table and (with `figure`) its diagnostics.png as an
+    image (the per-frame scalars reached every logger while the scene ran)."""
     for logger in loggers:
         if isinstance(logger, WandbLogger):
             key = f"scene/{folder.name}"
             logger.log_table(key=f"{key}/frames", columns=columns, data=rows, step=step)
-            logger.log_image(
-                key=f"{key}/diagnostics", images=[str(folder / "diagnostics.png")], step=step
-            )
+            if figure:
+                logger.log_image(
+                    key=f"{key}/diagnostics", images=[str(folder / "diagnostics.png")], step=step
+                )

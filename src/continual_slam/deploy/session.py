@@ -182,7 +182,7 @@ class ContinualSLAM:
         self.deployment = deployment
         self.output_dir = Path(output_dir)
         self.state_dir = self.output_dir / "state"
-        self.writer = RunWriter(self.output_dir, deployment.loggers)
+        self.writer = RunWriter(self.output_dir, deployment.loggers, deployment.figures)
         self.progress = restore_run_state(
             deployment.strategy, self.state_dir, init_state, deployment.start_step
         )

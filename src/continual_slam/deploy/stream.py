@@ -66,6 +66,8 @@ class Deployment:
     - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
     - `overlay_video`: write each scene's overlay.mp4 (input, depth, path so far;
       `continual_slam.evaluation.overlay`).
+    - `figures`: draw each scene's trajectory.png and diagnostics.png and the run's summary.png
+      (`outputs.RunWriter`).
     """
 
     strategy: ContinualStrategy
@@ -77,6 +79,7 @@ class Deployment:
     trainer: TrainerFactory | None = None
     start_step: int = 0
     overlay_video: bool = False
+    figures: bool = True
 
 
 def cpu_trainer(
@@ -149,7 +152,7 @@ def run_stream(
         )
     if deployment.trainer is None:
         deployment = replace(deployment, trainer=cpu_trainer(output_dir, deployment.loggers))
-    writer = RunWriter(output_dir, deployment.loggers)
+    writer = RunWriter(output_dir, deployment.loggers, deployment.figures)
     for index in range(len(scenes)):
         scene = scenes[index]
         folder_name = scene_folder_name(index, scene)
