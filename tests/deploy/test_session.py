@@ -64,6 +64,7 @@ def _deployment(strategy_cls, output_dir: Path, options: AdaptationOptions) -> D
         OdometryBackend(),
         options,
         trainer=cpu_trainer(output_dir, [], progress_bar=False),
+        figures=False,
     )
 
 
@@ -174,7 +175,12 @@ def test_the_loops_error_reaches_step_and_the_callers_grad_mode_is_its_own(tmp_p
 
 
 def test_a_session_from_the_config_writes_a_run_folder_and_continues_it(tmp_path):
-    overrides = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
+    overrides = [
+        "stream=single",
+        "logger=none",
+        "adaptation.update_cycles=2",
+        "outputs.figures=false",
+    ]
     scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")
     images = [cv2.cvtColor(cv2.imread(str(p)), cv2.COLOR_BGR2RGB) for p in scene.image_paths]
     for expected_scenes in (1, 2):  # the second session continues the first one's state

@@ -47,6 +47,7 @@ def _deploy_from_python(strategy_cls, output_dir: Path) -> Path:
         OdometryBackend(),
         AdaptationOptions(update_cycles=2),
         trainer=cpu_trainer(output_dir, [], progress_bar=False),
+        figures=False,  # outputs.figures=false
     )
     return run_stream(deployment, _scenes(), output_dir)
 
@@ -61,6 +62,7 @@ def _deploy_from_config(strategy: str, output_dir: Path) -> Path:
             f"strategy={strategy}",
             "adaptation.update_cycles=2",
             "trainer.enable_progress_bar=false",
+            "outputs.figures=false",
         ],
     )
     with open_dict(cfg):
