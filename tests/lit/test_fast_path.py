@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 from tests.testing.configs import CONF_DIR
-from tests.testing.engine import run_scene
+from tests.testing.engine import run_scene, seeded_networks
 
 from continual_slam.benchmarking import (
     MemoryLogger,
@@ -24,7 +24,7 @@ from continual_slam.learning import clone_networks
 from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
 from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
-from continual_slam.networks import DepthNet, PoseNet, ResNetEncoder
+from continual_slam.networks import ResNetEncoder
 from continual_slam.registry import STRATEGIES
 from continual_slam.strategies import DualNetworkStrategy
 
@@ -48,13 +48,13 @@ def _scene(seed: int, environment: str = "toy", num_frames: int = FRAMES) -> Toy
 
 
 def _strategy(name_or_cls, freeze_encoders: bool = True):
-    torch.manual_seed(0)
     cls = STRATEGIES.get(name_or_cls) if isinstance(name_or_cls, str) else name_or_cls
     buffer = UnboundedBuffer(seed=0) if cls.uses_replay else None
     extra = {"offline_steps": 2} if name_or_cls == "offline" else {}  # its after-scene phase
+    depth_net, pose_net = seeded_networks(0)
     strategy = cls(
-        depth_net=DepthNet(),
-        pose_net=PoseNet(),
+        depth_net=depth_net,
+        pose_net=pose_net,
         optimizer=functools.partial(torch.optim.Adam, lr=LR),
         buffer=buffer,
         freeze_encoders=freeze_encoders,

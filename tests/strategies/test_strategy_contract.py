@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import pytest
 import torch
-from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
+from tests.testing.engine import (
+    make_strategy,
+    parameters_of,
+    run_scene,
+    seeded_networks,
+    tiny_scene,
+)
 
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.triplets import SceneTriplets
@@ -21,6 +27,19 @@ def _seed_buffer(strategy, environment: str, seed: int, count: int = 2) -> None:
     triplets = SceneTriplets([tiny_scene(seed=seed, environment=environment, num_frames=count + 2)])
     for i in range(count):
         strategy.buffer.add(ReplaySample.from_triplet(triplets[i], environment))
+
+
+def test_the_tests_cached_networks_are_those_a_seeded_build_gives():
+    for _ in range(2):  # the first call builds, the second copies
+        depth_net, pose_net = seeded_networks(3)
+        after_cached = torch.rand(3)
+        torch.manual_seed(3)
+        built = (DepthNet(), PoseNet())
+        assert torch.equal(after_cached, torch.rand(3))  # the global generator as left by building
+        for cached, fresh in zip((depth_net, pose_net), built, strict=True):
+            expected = fresh.state_dict()
+            assert all(torch.equal(v, expected[k]) for k, v in cached.state_dict().items())
+    assert seeded_networks(3)[0] is not depth_net  # a copy each time
 
 
 @pytest.mark.parametrize("name", STRATEGY_NAMES)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import lightning as L
@@ -45,6 +46,21 @@ ADDON_ARGUMENTS = {
 }
 
 
+@functools.cache
+def _seeded_networks(seed: int) -> tuple[DepthNet, PoseNet, torch.Tensor]:
+    torch.manual_seed(seed)
+    depth_net, pose_net = DepthNet(), PoseNet()
+    return depth_net, pose_net, torch.get_rng_state()
+
+
+def seeded_networks(seed: int) -> tuple[DepthNet, PoseNet]:
+    """What `torch.manual_seed(seed); DepthNet(), PoseNet()` gives, global generator included,
+    as copies of networks built once per seed and process (building one takes ~0.3 s)."""
+    depth_net, pose_net, generator_state = _seeded_networks(seed)
+    torch.set_rng_state(generator_state)
+    return copy.deepcopy(depth_net), copy.deepcopy(pose_net)
+
+
 def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> ContinualStrategy:
     """A registered strategy, a preset, or "strategy+learner.addon+...": e.g.
     "dual+generalizer.ewc" (the add-ons with their defaults, or `addon_options[addon]`)."""
@@ -54,13 +70,13 @@ def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> Con
         learner, addon = spec.split(".")
         arguments = ADDON_ARGUMENTS.get(addon, dict)() | addon_options.get(addon, {})
         addons.setdefault(learner, {})[addon] = ADDONS.get(addon)(**arguments)
-    torch.manual_seed(seed)
     cls = STRATEGIES.get(strategy_name)
     if buffer is None and cls.uses_replay:
         buffer = UnboundedBuffer(seed=seed)
+    depth_net, pose_net = seeded_networks(seed)
     return cls(
-        depth_net=DepthNet(),
-        pose_net=PoseNet(),
+        depth_net=depth_net,
+        pose_net=pose_net,
         optimizer=functools.partial(torch.optim.Adam, lr=1e-4),
         buffer=buffer,
         addons=addons,
