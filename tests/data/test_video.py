@@ -89,6 +89,7 @@ def test_train_py_on_a_lossless_video_equals_the_folder_loader_on_its_frames(tmp
     folder = _as_png_folder(VideoScene(video_path), tmp_path / "folder")
     base = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
     base += ["trainer.enable_progress_bar=false", "dataset.height=32", "dataset.width=64"]
+    base += ["outputs.figures=false"]
     runs = {
         "video": ["dataset=video", f"dataset.path={video_path}", "dataset.poses=poses.txt"],
         "folder": ["dataset=folder", f"dataset.root={folder}", "dataset.poses=poses.txt"],

@@ -48,6 +48,7 @@ TINY_RUN = [
     "logger=none",
     "adaptation.update_cycles=2",
     "trainer.enable_progress_bar=false",
+    "outputs.figures=false",
 ]
 TOY_SCENE = ["dataset=toy", "dataset.num_frames=6", "dataset.height=32", "dataset.width=64"]
 FRAMES, HEIGHT, WIDTH = 6, 32, 64
