@@ -22,7 +22,7 @@ SLURM = "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
 #: each job's log lines name the process that ran the job
 PID_FORMAT = 'hydra.job_logging.formatters.simple.format="pid %(process)d %(message)s"'
 
-#: one 5-frame toy scene at 32x64, random networks, no pre-training stage, no logger
+#: one 5-frame toy scene at 32x64, random networks, no pre-training stage, no logger or figures
 TINY = [
     "dataset=toy",
     "stream=single",
@@ -32,6 +32,7 @@ TINY = [
     "dataset.width=64",
     "adaptation.update_cycles=1",
     "trainer.enable_progress_bar=false",
+    "outputs.figures=false",
 ]
 
 
