@@ -39,6 +39,8 @@ PRESETS = {
     "general_der": "general+network.der",
     "expert_distill": "expert+network.distill",
 }
+# offline's after-scene phase in two steps instead of 20: the tests need it to run, not converge
+STRATEGY_ARGUMENTS = {"offline": {"offline_steps": 2}}
 # what the run gives an add-on: its YAML's `buffer: ${buffer}`, the config adapter's `loss`
 ADDON_ARGUMENTS = {
     "der": lambda: {"buffer": UnboundedBuffer(seed=1)},
@@ -80,6 +82,7 @@ def make_strategy(name: str, seed: int = 0, buffer=None, **addon_options) -> Con
         optimizer=functools.partial(torch.optim.Adam, lr=1e-4),
         buffer=buffer,
         addons=addons,
+        **STRATEGY_ARGUMENTS.get(strategy_name, {}),
     )
 
 
