@@ -28,6 +28,9 @@ from continual_slam.networks import ResNetEncoder
 from continual_slam.registry import STRATEGIES
 from continual_slam.strategies import DualNetworkStrategy
 
+# one pytest-xdist worker runs the module, so the option cases share each strategy's naive run
+pytestmark = pytest.mark.xdist_group("test_fast_path")
+
 # two cycles and three triplets per scene: every reuse shows (within a frame, across triplets)
 HEIGHT, WIDTH, CYCLES, FRAMES = 32, 64, 2, 5
 REPLAY_ENVIRONMENTS = 2
@@ -131,14 +134,22 @@ CASES = [pytest.param(name, FastPathOptions(), id=name) for name in STRATEGIES.n
 ]
 
 
+@functools.cache
+def _naive_run(name: str):
+    """The naive step's strategy and results over the two scenes, once per strategy and worker
+    (several option cases compare with it; read only)."""
+    strategy = _strategy(name)
+    return strategy, _deploy(strategy, False)
+
+
 @pytest.mark.parametrize(("name", "options"), CASES)
 def test_fast_and_naive_paths_give_the_same_poses_losses_and_weights(name, options):
     # Two scenes: the second starts from the first's weights (dual: the expert takes the
     # generalizer's, EWC's penalty is active), and the cache must start afresh. The default
     # options reuse only what the naive step computes in the same call: bit-identical results.
-    fast_strategy, naive_strategy = _strategy(name), _strategy(name)
+    fast_strategy = _strategy(name)
     fast = _deploy(fast_strategy, options)
-    naive = _deploy(naive_strategy, False)
+    naive_strategy, naive = _naive_run(name)
     if fast_strategy.updating_learners():
         assert len(fast[1]) == 2 * (FRAMES - 2)  # every frame from the third adapts
     atol = 0.0 if options == FastPathOptions() else TOLERANCE
