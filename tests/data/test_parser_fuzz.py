@@ -52,8 +52,13 @@ TOKENS = st.sampled_from(
 MESSY_TEXT = st.one_of(st.text(max_size=300), st.lists(TOKENS, max_size=80).map("".join))
 
 
+# every example's file in its own folder under one per process, removed when the process exits
+# (a folder per example in /tmp, never removed, had reached 62,000 of them)
+_EXAMPLES = tempfile.TemporaryDirectory(prefix="cslam-fuzz-")
+
+
 def _write(text: str, name: str) -> Path:
-    folder_path = Path(tempfile.mkdtemp(prefix="cslam-fuzz-"))
+    folder_path = Path(tempfile.mkdtemp(dir=_EXAMPLES.name))
     path = folder_path / name
     path.write_text(text)
     return path
