@@ -19,6 +19,10 @@ from continual_slam.slam.loop_verification import ACCEPTED
 
 MAX_MAP_POINTS = 30_000  # the scene's keyframes hold about 110 000: the map gets thinned
 
+# one pytest-xdist worker runs the module, so the resume cases share each optimizer's
+# uninterrupted run
+pytestmark = pytest.mark.xdist_group("test_backend_state")
+
 
 def make_gtsam(optimizer: str = "isam2", similarity_threshold: float = 0.9) -> GtsamBackend:
     return GtsamBackend(
@@ -100,6 +104,23 @@ def checkpoint_frame(case: str, first_loop: int, last_frame: int) -> int:
     }[case]
 
 
+@pytest.fixture(scope="module")
+def uninterrupted(loop_scene):
+    """The gtsam backend fed the whole scene without interruption, once per optimizer (read
+    only), with the same networks and odometry steps as the `networks` and `steps` fixtures."""
+    runs = {}
+
+    def run(optimizer: str):
+        if optimizer not in runs:
+            networks = GroundTruthDepthNet(loop_scene), GroundTruthPoseNet(loop_scene)
+            backend = start(make_gtsam(optimizer), networks)
+            feed(backend, loop_scene.frames, noisy_steps(loop_scene.T_world_cam, seed=0))
+            runs[optimizer] = backend
+        return runs[optimizer]
+
+    return run
+
+
 @pytest.mark.parametrize(
     "optimizer, case",
     [
@@ -114,12 +135,11 @@ def checkpoint_frame(case: str, first_loop: int, last_frame: int) -> int:
     ],
 )
 def test_gtsam_backend_resumed_mid_scene_ends_bit_identical(
-    loop_scene, networks, steps, tmp_path, optimizer, case
+    loop_scene, networks, steps, uninterrupted, tmp_path, optimizer, case
 ):
     make = functools.partial(make_gtsam, optimizer)
     frames = loop_scene.frames
-    expected = start(make(), networks)
-    feed(expected, frames, steps)
+    expected = uninterrupted(optimizer)
     accepted = [r.key_later for r in expected.loops if r.accepted]
     assert len(accepted) >= 5 and any(not r.accepted for r in expected.loops)
     k = checkpoint_frame(case, accepted[0], len(frames) - 1)
