@@ -20,7 +20,6 @@ import contextlib
 import functools
 import inspect
 import os
-import shlex
 import statistics
 import sys
 import time
@@ -35,7 +34,7 @@ from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.deploy.stream import Deployment, adapt_scene
-from continual_slam.evaluation.table_result import write_table_result
+from continual_slam.evaluation.table_result import script_command, write_table_result
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
@@ -132,7 +131,7 @@ def main() -> None:
                 f"{load:.2f} at the end."
             ],
         }
-        command = f"python scripts/benchmark_addons.py {shlex.join(sys.argv[1:])}"
+        command = script_command(__file__)
         write_table_result(args.table, table, command, started)
 
 

@@ -20,7 +20,6 @@ import contextlib
 import functools
 import json
 import os
-import shlex
 import statistics
 import sys
 import tempfile
@@ -36,7 +35,7 @@ from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
 from continual_slam.deploy.stream import Deployment, adapt_scene
-from continual_slam.evaluation.table_result import write_table_result
+from continual_slam.evaluation.table_result import script_command, write_table_result
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
@@ -121,7 +120,7 @@ def main() -> None:
         "load_average": os.getloadavg(),
     }
     if args.table is not None:
-        command = f"python scripts/benchmark_session.py {shlex.join(sys.argv[1:])}"
+        command = script_command(__file__)
         write_table_result(args.table, _table(report), command, started)
     if args.json:
         print(json.dumps(report, indent=2))

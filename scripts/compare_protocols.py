@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 import time
 from pathlib import Path
 
 from continual_slam.evaluation.protocol.compare import protocol_comparison_table
-from continual_slam.evaluation.table_result import write_table_result
+from continual_slam.evaluation.table_result import script_command, write_table_result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,9 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.second_label}: {second['command']} at {second['git']['commit'][:12]}.",
         *args.note,
     ]
-    command = "python scripts/compare_protocols.py " + shlex.join(
-        argv if argv is not None else sys.argv[1:]
-    )
+    command = script_command(__file__, argv)
     print(f"wrote {write_table_result(args.out, table, command, started)}")
     return 0
 

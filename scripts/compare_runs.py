@@ -11,13 +11,12 @@ OUT/table.json (continual_slam.evaluation.run_comparison) with the command and t
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 from pathlib import Path
 
 from continual_slam.evaluation.run_comparison import comparison_table
-from continual_slam.evaluation.table_result import write_table_result
+from continual_slam.evaluation.table_result import script_command, write_table_result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,9 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 1
     table["notes"] += args.note
-    command = "python scripts/compare_runs.py " + shlex.join(
-        argv if argv is not None else sys.argv[1:]
-    )
+    command = script_command(__file__, argv)
     print(f"wrote {write_table_result(args.out, table, command, started)}")
     return 0
 

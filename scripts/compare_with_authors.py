@@ -140,9 +140,9 @@ def main() -> None:
     result = table(args, measure(args))
     print(json.dumps(result, indent=2))
     if args.table is not None:
-        from continual_slam.evaluation.table_result import write_table_result
+        from continual_slam.evaluation.table_result import script_command, write_table_result
 
-        command = shlex.join(["python", "scripts/compare_with_authors.py", *sys.argv[1:]])
+        command = script_command(__file__)
         write_table_result(args.table, result, command, started)
 
 

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 import time
 from pathlib import Path
 
 from continual_slam.evaluation.carryover import carryover_rows, carryover_table
-from continual_slam.evaluation.table_result import write_table_result
+from continual_slam.evaluation.table_result import script_command, write_table_result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,9 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         "replicate and strategy."
         + (f" Protocol run at commit `{str(source['commit'])[:12]}`." if source else "")
     ]
-    command = "python scripts/rotation_carryover.py " + shlex.join(
-        argv if argv is not None else sys.argv[1:]
-    )
+    command = script_command(__file__, argv)
     path = write_table_result(args.out, table, command, started)
     print(f"wrote {path} ({len(rows)} rows)")
     return 0

@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import json
+import shlex
+import sys
 import time
 from pathlib import Path
 
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.provenance import git_revision
+
+
+def script_command(script_file: str, argv: list[str] | None = None) -> str:
+    """`python scripts/<name> <arguments>` for a script's provenance line: `script_file` is the
+    script's __file__, `argv` its arguments (default: the command line's)."""
+    arguments = sys.argv[1:] if argv is None else argv
+    return shlex.join(["python", f"scripts/{Path(script_file).name}", *arguments])
 
 
 def write_table_result(folder: Path, table: dict, command: str, started_s: float) -> Path:
