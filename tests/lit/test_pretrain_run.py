@@ -41,7 +41,8 @@ def test_train_py_pretrains_and_writes_weights_checkpoint_and_wandb_run(repo_roo
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert (run_dir / "weights.pt").is_file()
-    assert (run_dir / "checkpoints" / "last.ckpt").is_file()
+    last = run_dir / "checkpoints" / "last.ckpt"
+    assert last.is_symlink() and last.resolve() == next(last.parent.glob("epoch=0-step=3.ckpt"))
     wandb_runs = list((run_dir / "wandb").glob("offline-run-*"))
     assert wandb_runs, "no offline W&B run was written"
     assert list(wandb_runs[0].glob("*.wandb")), "the W&B run holds no history file"

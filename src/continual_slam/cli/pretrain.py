@@ -62,7 +62,8 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         augmentation_seed=int(cfg.seed),
     )
     loggers = build_loggers(cfg.get("logger"))
-    checkpoint = ModelCheckpoint(dirpath=output_dir / "checkpoints", save_last=True)
+    # last.ckpt: a relative link to the newest epoch checkpoint, not a second copy of it
+    checkpoint = ModelCheckpoint(dirpath=output_dir / "checkpoints", save_last="link")
     trainer = build_trainer(
         cfg.trainer, output_dir, logger=loggers or False, callbacks=[checkpoint]
     )
