@@ -2,7 +2,12 @@
 
 import pytest
 
-from continual_slam.evaluation.protocol.plan import PlannedRun, plan_runs, protocol_streams
+from continual_slam.evaluation.protocol.plan import (
+    PlannedRun,
+    plan_runs,
+    protocol_streams,
+    states_no_longer_needed,
+)
 
 ENVIRONMENT = {"k1": "kitti", "k2": "kitti", "r1": "robotcar", "r2": "robotcar"}
 
@@ -45,6 +50,25 @@ def test_runs_end_at_branch_points_and_continue_from_the_parents_state():
     produced = [stream for run in runs for stream in run.streams]
     assert len(produced) == len(set(produced)) == 8
     assert runs[4].name == "k1-r1-k2-r2" and runs[4].streams[0] == ("c", "k1", "r1", "k2")
+
+
+def test_a_state_is_no_longer_needed_once_every_run_continuing_from_it_has_finished():
+    runs = plan_runs(stream for stream, _ in _paper_streams().table_streams)
+    finished, pruned = set(), []
+    for run in runs:  # in the plan's order, as the protocol runs them
+        finished.add(run.end)
+        pruned.append(sorted(set(states_no_longer_needed(runs, finished)) - set(sum(pruned, []))))
+    assert pruned == [
+        [],  # c -> k1: two runs continue from it
+        [("c", "r1", "k1")],  # a leaf: nothing continues from it
+        [],  # c -> k1 -> r1: two runs continue from it
+        [("c", "k1"), ("c", "k1", "k2")],  # c -> k1's second child is done
+        [("c", "k1", "r1", "k2", "r2")],
+        [("c", "k1", "r1"), ("c", "k1", "r1", "r2")],
+    ]
+    # a run still pending keeps its parent's state, whatever else has finished
+    others = {run.end for run in runs} - {("c", "k1", "r1", "r2")}
+    assert ("c", "k1", "r1") not in states_no_longer_needed(runs, others)
 
 
 def test_a_stream_that_is_a_prefix_of_another_is_produced_on_the_way():

@@ -3,6 +3,7 @@ outputs, statistics, logging."""
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 from unittest import mock
@@ -73,6 +74,8 @@ def _config(tmp_path: Path):
 
 @pytest.fixture(scope="module")
 def protocol_run(tmp_path_factory):
+    """(config, protocol.json's path, its content, the W&B logger mock, the environments that
+    the saved states of dual's c = 1 runs have seen, by run: read here, as a test prunes them)."""
     tmp_path = tmp_path_factory.mktemp("protocol")
     cfg = _config(tmp_path)
     strategy_cfgs = {
@@ -81,11 +84,16 @@ def protocol_run(tmp_path_factory):
     wandb = mock.create_autospec(WandbLogger, instance=True)
     with mock.patch.object(runner, "build_loggers", return_value=[wandb]):
         path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
-    return cfg, path, json.loads(path.read_text()), wandb
+    folder = path.parent / "replicate_0" / "runs" / "dual_c1"
+    seen = {
+        name: load_run_state(folder / name / "state")[0]["seen_environments"]
+        for name in ("a-b-a", "b-a", "a-a")
+    }
+    return cfg, path, json.loads(path.read_text()), wandb, seen
 
 
 def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(protocol_run):
-    _, path, result, _ = protocol_run
+    _, path, result, _, seen = protocol_run
     for replicate in (0, 1):
         folder = path.parent / f"replicate_{replicate}" / "runs"
         for strategy in STRATEGIES:
@@ -110,19 +118,14 @@ def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(
     assert result["runs"][9]["adaptive_threshold"] == 0.5
     assert result["runs"][9]["run_dir"].endswith("dual_c1_adaptive0.5/a")
     assert result["ablation"]["replicates"] == [0]
-    folder = path.parent / "replicate_0" / "runs"
     # continued runs carry the parent's state: environments in deployment order
-    seen = {
-        name: load_run_state(folder / "dual_c1" / name / "state")[0]["seen_environments"]
-        for name in ("a-b-a", "b-a", "a-a")
-    }
     assert seen == {"a-b-a": ["pre", "A", "B"], "b-a": ["pre", "B", "A"], "a-a": ["pre", "A"]}
     assert (path.parent / "pretrain" / "weights.pt").is_file()
     assert result["pretrained_weights"] == str(path.parent / "pretrain" / "weights.pt")
 
 
 def test_every_stream_is_measured_on_its_last_scene_with_the_protocol_lengths(protocol_run):
-    cfg, path, result, _ = protocol_run
+    cfg, path, result, _, _ = protocol_run
     errors = result["replicates"][0]["errors"]["dual"]
     assert set(errors) == {
         "c -> a",
@@ -162,7 +165,7 @@ def test_every_stream_is_measured_on_its_last_scene_with_the_protocol_lengths(pr
 
 
 def test_aq_and_rq_are_the_continual_scores_of_the_stored_errors(protocol_run):
-    _, _, result, _ = protocol_run
+    _, _, result, _, _ = protocol_run
     aq_streams = [tuple(s) for s in result["aq_streams"]]
     rq_pairs = [(tuple(s), tuple(r)) for s, r in result["rq_pairs"]]
     assert rq_pairs == [(("c", "a", "b", "a"), ("c", "a", "a"))]
@@ -189,7 +192,7 @@ def test_aq_and_rq_are_the_continual_scores_of_the_stored_errors(protocol_run):
 
 
 def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
-    _, path, result, wandb = protocol_run
+    _, path, result, wandb, _ = protocol_run
     folder = path.parent
     for name in ("errors", "aq", "rq", "differences", "update_cycles"):
         markdown = (folder / "tables" / f"{name}.md").read_text()
@@ -241,8 +244,11 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
     wandb.experiment.finish.assert_called_once()
 
 
-def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol_run, tmp_path):
-    cfg, path, result, _ = protocol_run
+def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene_and_prunes_states(
+    protocol_run,
+):
+    cfg, path, result, _, _ = protocol_run
+    cfg = copy.deepcopy(cfg)  # the module's tests share the fixture's
     written = {
         p: p.stat().st_mtime_ns
         for p in path.parent.glob("replicate_*/runs/*/*/scenes/*/metrics.json")
@@ -251,12 +257,27 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene(protocol
     strategy_cfgs = {
         s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
     }
-    # a finished run is only read: nothing is built or deployed again
+    states = sorted(path.parent.glob("replicate_*/runs/*/*/state/strategy.pt"))
+    assert len(states) == 2 * 2 * 4 + 2
+    # a finished run is only read: nothing is built or deployed again; with prune_states every
+    # state goes, as no run is left to continue from one, and the runs still count as finished
+    with open_dict(cfg):
+        cfg.protocol.prune_states = True
     with mock.patch.object(runner, "run_adaptation", side_effect=AssertionError("deployed")):
         again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
     assert {p: p.stat().st_mtime_ns for p in written} == written
     assert [r["errors"] for r in again["replicates"]] == [r["errors"] for r in result["replicates"]]
     assert again["summary"] == result["summary"]
+    assert not any(state.exists() for state in states)
+    assert all((state.parent / "progress.json").is_file() for state in states)
+    # a stream added later that continues from a pruned state is refused, naming the file
+    with open_dict(cfg):
+        cfg.protocol.ablation.streams = [["a"], ["a", "b"], ["a", "a"]]
+    with (
+        mock.patch.object(runner, "run_adaptation", side_effect=AssertionError("deployed")),
+        pytest.raises(FileNotFoundError, match=r"dual_c2/a/state/strategy.pt is missing"),
+    ):
+        run_protocol(cfg, path.parent, strategy_cfgs)
 
 
 def test_unknown_names_are_refused_before_any_run(tmp_path):
@@ -313,7 +334,7 @@ def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
 
 
 def test_only_a_run_whose_saved_progress_has_every_scene_counts_as_finished(protocol_run, tmp_path):
-    cfg, path, _, _ = protocol_run
+    cfg, path, _, _, _ = protocol_run
     run_dir = tmp_path / "b-a"
     source = path.parent / "replicate_0" / "runs" / "dual_c1" / "b-a"
     (run_dir / "state").mkdir(parents=True)

@@ -45,6 +45,11 @@ def check_protocol_run(run_dir: Path) -> dict:
     assert protocol["git"]["commit"] and protocol["config"]["protocol"]["replicates"] == 2
     assert "| RQ | c -> k1 -> r1 | k2 |" in (run_dir / "tables" / "errors.md").read_text()
     assert list(run_dir.rglob("offline-run-*")), "results logged to an offline W&B run"
+    # protocol.prune_states: no state is left once no run continues from it; progress stays
+    assert not list(run_dir.glob("replicate_*/runs/*/*/state/strategy.pt"))
+    assert len(list(run_dir.glob("replicate_*/runs/*/*/state/progress.json"))) == len(
+        protocol["runs"]
+    )
     return protocol
 
 

@@ -8,6 +8,9 @@ from the pre-trained weights, the others from their parent run's saved state (in
 Errors are measured on each stream's last scene with `protocol.segment_lengths_m`.
 protocol.json holds every raw number, the git commit and the resolved config; the tables and
 figures are drawn from it alone. A stopped protocol resumes: finished scenes are not run again.
+With `protocol.prune_states` a run's strategy.pt (its weights, optimisers and buffer) is deleted
+as soon as no run still planned continues from it; progress.json stays, so the run still counts
+as finished.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ from continual_slam.evaluation.protocol.plan import (
     ProtocolStreams,
     plan_runs,
     protocol_streams,
+    states_no_longer_needed,
 )
 from continual_slam.evaluation.protocol.publish import publish_results
 from continual_slam.evaluation.protocol.replicates import (
@@ -55,7 +59,7 @@ from continual_slam.evaluation.protocol.replicates import (
 )
 from continual_slam.evaluation.statistics import paired_difference, summarize
 from continual_slam.provenance import git_revision
-from continual_slam.run_state import SCENE_CHECKPOINT_FILE, saved_progress
+from continual_slam.run_state import SCENE_CHECKPOINT_FILE, STATE_FILE, saved_progress
 
 log = logging.getLogger(__name__)
 
@@ -199,6 +203,18 @@ def _finished(run_dir: Path, scenes: list) -> bool:
     )
 
 
+def _check_init_state(init_state: Path | None, run_dir: Path) -> None:
+    """Refuse to start run_dir from a parent state that protocol.prune_states deleted."""
+    if init_state is None or (run_dir / "state" / STATE_FILE).is_file():
+        return  # a fresh start, or the run resumes from its own state
+    if not (init_state / STATE_FILE).is_file():
+        raise FileNotFoundError(
+            f"{init_state / STATE_FILE} is missing, and the run {run_dir} continues from it: "
+            "protocol.prune_states deletes a state once no run then planned needs it. Delete "
+            f"{init_state.parent} to have it run again first"
+        )
+
+
 def _execute(
     cfg: DictConfig,
     strategy_cfgs: Mapping[str, DictConfig],
@@ -209,9 +225,12 @@ def _execute(
     scenes: Mapping[str, object],
 ) -> tuple[dict[Stream, Path], list[dict]]:
     """Run the planned runs in order (a finished one is only read); returns each stream's scene
-    folder and a run record. scenes: the replicate's scene objects by name."""
+    folder and a run record. scenes: the replicate's scene objects by name. With
+    protocol.prune_states, a state no later run of `runs` continues from is deleted."""
+    prune_states = bool(cfg.protocol.get("prune_states", False))
     run_dirs: dict[Stream, Path] = {}
     scene_dirs: dict[Stream, Path] = {}
+    finished: set[Stream] = set()
     records = []
     for run in runs:
         run_dir = output_dir / "runs" / variant.folder / run.name
@@ -229,11 +248,16 @@ def _execute(
         if _finished(run_dir, [scenes[name] for name in run.scenes]):
             summary_path = run_dir / "summary.json"
         else:
+            _check_init_state(init_state, run_dir)
             summary_path = run_adaptation(run_cfg, run_dir)
         rows = json.loads(summary_path.read_text())["scenes"]
         for stream, row in zip(run.streams, rows, strict=True):
             scene_dirs[stream] = run_dir / "scenes" / row["scene"]
         run_dirs[run.end] = run_dir
+        finished.add(run.end)
+        if prune_states:
+            for end in states_no_longer_needed(runs, finished):
+                (run_dirs[end] / "state" / STATE_FILE).unlink(missing_ok=True)
         records.append(
             {
                 "strategy": variant.strategy,

@@ -9,7 +9,7 @@ every scene of every needed stream is deployed exactly once per strategy.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence, Set
 from dataclasses import dataclass
 
 from continual_slam.evaluation.continual_metrics import (
@@ -131,3 +131,10 @@ def plan_runs(streams: Iterable[Stream]) -> list[PlannedRun]:
             if node in children:
                 pending.append(node)
     return runs
+
+
+def states_no_longer_needed(runs: Sequence[PlannedRun], finished: Set[Stream]) -> list[Stream]:
+    """The end streams of the finished runs whose saved state no unfinished run of `runs`
+    continues from (`finished`: the end streams of the runs done so far)."""
+    pending_starts = {run.start for run in runs if run.end not in finished}
+    return [run.end for run in runs if run.end in finished and run.end not in pending_starts]
