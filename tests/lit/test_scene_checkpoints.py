@@ -12,6 +12,10 @@ from continual_slam.slam import OdometryBackend
 
 NUM_FRAMES = 9
 
+# one pytest-xdist worker runs the module, so the resume cases of a strategy share its
+# uninterrupted run
+pytestmark = pytest.mark.xdist_group("test_scene_checkpoints")
+
 
 class Killed(Exception):
     """Stands in for the process dying right after a checkpoint was written."""
@@ -51,6 +55,21 @@ def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, sla
     return strategy, module
 
 
+@pytest.fixture(scope="module")
+def uninterrupted():
+    """Per strategy name: the scene run through without a stop, with every checkpoint it
+    wrote on the way (read only)."""
+    runs = {}
+
+    def run(name: str):
+        if name not in runs:
+            saved: list = []
+            runs[name] = (*_deploy(name, saved), saved)
+        return runs[name]
+
+    return run
+
+
 @pytest.mark.parametrize(
     "name, kill_at",
     [
@@ -63,13 +82,12 @@ def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, sla
         ("expert+network.distill", 4),
     ],
 )
-def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(name, kill_at):
-    reference, reference_module = _deploy(name, saved=[])
-    saved: list = []
-    with pytest.raises(Killed):
-        _deploy(name, saved, kill_at=kill_at)
-    assert saved[-1][1]["next_frame"] == kill_at
-    resumed, resumed_module = _deploy(name, saved=[], resume_from=saved[-1])
+def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(uninterrupted, name, kill_at):
+    reference, reference_module, checkpoints = uninterrupted(name)
+    # a run killed right after its checkpoint at frame kill_at leaves that checkpoint (killed
+    # runs: the next test, and with SIGKILL tests/cli/test_kill_and_resume.py)
+    (checkpoint,) = [c for c in checkpoints if c[1]["next_frame"] == kill_at]
+    resumed, resumed_module = _deploy(name, saved=[], resume_from=checkpoint)
     assert_same_state(reference.state_dict(), resumed.state_dict())
     reference_frames, reference_poses = reference_module.slam.trajectory()
     resumed_frames, resumed_poses = resumed_module.slam.trajectory()
