@@ -34,7 +34,7 @@ protocol:
   # so replicates differ only in the seed.
   replicates: 3
   replicate_pretraining: false  # true: pre-train per replicate with its seed (else shared)
-  prune_states: true            # delete a run's strategy.pt once no planned run continues from it
+  prune_states: true            # delete a run's strategy.pt once no run is left to continue from it
   replicate_scenes:
     - {k1: 0, r1: 0, k2: 1, r2: 2}
     - {k1: 4, r1: 4, k2: 6, r2: 8}

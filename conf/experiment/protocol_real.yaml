@@ -38,7 +38,7 @@ protocol:
   pretraining: c
   replicates: 1
   replicate_pretraining: false
-  prune_states: true            # delete a run's strategy.pt once no planned run continues from it
+  prune_states: true            # delete a run's strategy.pt once no run is left to continue from it
   replicate_scenes: []      # no other instances: replicates differ only in the seed
   reference_strategy: dual
   scenes:

@@ -21,7 +21,7 @@ protocol:
   pretraining: c            # stream.pretraining_scenes, as named in the streams
   replicates: 2             # replicate r: these scene indices, seed + r (see protocol.yaml)
   replicate_pretraining: false
-  prune_states: true            # delete a run's strategy.pt once no planned run continues from it
+  prune_states: true            # delete a run's strategy.pt once no run is left to continue from it
   replicate_scenes:
     - {k1: 0, r1: 0, k2: 1, r2: 1}
     - {k1: 2, r1: 2, k2: 3, r2: 3}

@@ -19,6 +19,11 @@ from continual_slam.deploy import protocol as runner
 from continual_slam.deploy.protocol import run_protocol
 from continual_slam.evaluation.continual_metrics import continual_scores
 from continual_slam.evaluation.kitti_metric import kitti_errors
+from continual_slam.evaluation.protocol.plan import (
+    plan_runs,
+    protocol_streams,
+    states_no_longer_needed,
+)
 from continual_slam.evaluation.protocol.replicates import replicates
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
@@ -280,6 +285,20 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene_and_prun
         run_protocol(cfg, path.parent, strategy_cfgs)
 
 
+def test_prune_states_keeps_what_a_later_call_with_other_strategies_continues_from(tmp_path):
+    cfg = _config(tmp_path)
+    with open_dict(cfg):
+        cfg.protocol.strategies = ["fixed"]  # dual runs only as the ablation in this call
+    streams = protocol_streams("c", ["a", "b"], ["a", "b", "a"], {"a": "A", "b": "B"})
+    # the ablation's own rows: their runs' states go once they are finished
+    assert runner._streams_kept_for(cfg, streams, runner.Variant("dual", 2)) == [("c", "a")]
+    # dual at the protocol's c: its ablation run c -> a finished, its state stays, as a call
+    # that lists dual continues from it (c -> a -> b -> a, c -> a -> a)
+    kept_for = plan_runs(runner._streams_kept_for(cfg, streams, runner.Variant("dual", 1)))
+    assert ("c", "a") in [run.start for run in kept_for]
+    assert states_no_longer_needed(kept_for, {("c", "a")}) == []
+
+
 def test_unknown_names_are_refused_before_any_run(tmp_path):
     cfg = _config(tmp_path)
     cfg.protocol.retention_sequence = ["a", "x"]
@@ -305,7 +324,7 @@ def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
         calls.append((run_cfg.seed, output_dir))
         return output_dir / "pretrain" / "weights.pt"
 
-    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights, scenes):
+    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights, scenes, kept_for):
         calls.append(("execute", run_cfg.seed, output_dir, weights))
         raise _Stop
 

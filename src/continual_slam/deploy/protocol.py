@@ -9,8 +9,8 @@ Errors are measured on each stream's last scene with `protocol.segment_lengths_m
 protocol.json holds every raw number, the git commit and the resolved config; the tables and
 figures are drawn from it alone. A stopped protocol resumes: finished scenes are not run again.
 With `protocol.prune_states` a run's strategy.pt (its weights, optimisers and buffer) is deleted
-as soon as no run still planned continues from it; progress.json stays, so the run still counts
-as finished.
+as soon as no run is left to continue from it, in this call or in a later one given other
+strategies (`_streams_kept_for`); progress.json stays, so the run still counts as finished.
 """
 
 from __future__ import annotations
@@ -179,6 +179,20 @@ def _needed_streams(
     return needed
 
 
+def _streams_kept_for(cfg: DictConfig, streams: ProtocolStreams, variant: Variant) -> list[Stream]:
+    """The streams a later call of the protocol in the same folder may run for `variant`,
+    whichever strategies and replicates it is given: Table 3's rows at the configured c, the
+    ablation's streams for an ablation variant. protocol.prune_states keeps what they need."""
+    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    kept: list[Stream] = []
+    if variant == Variant(variant.strategy, int(cfg.adaptation.update_cycles)):
+        kept += [stream for stream, _ in streams.table_streams]
+        kept.append((pretrain, *protocol.retention_figure.stream))
+    if variant in _ablation_variants(cfg):
+        kept += [(pretrain, *stream) for stream in protocol.ablation.streams]
+    return kept
+
+
 def _ablation_variants(cfg: DictConfig) -> list[Variant]:
     """Table 6's rows: the ablation strategy at each c of protocol.ablation.update_cycles, then
     with adaptive cycles (at most adaptation.update_cycles) at each of
@@ -223,17 +237,27 @@ def _execute(
     output_dir: Path,
     weights: Path | None,
     scenes: Mapping[str, object],
+    kept_for: list[PlannedRun],
 ) -> tuple[dict[Stream, Path], list[dict]]:
     """Run the planned runs in order (a finished one is only read); returns each stream's scene
     folder and a run record. scenes: the replicate's scene objects by name. With
-    protocol.prune_states, a state no later run of `runs` continues from is deleted."""
+    protocol.prune_states, a run's state is deleted once no run of `kept_for` (the variant's
+    runs in any call of the protocol) is left to continue from it."""
+
+    def folder(run: PlannedRun) -> Path:
+        return output_dir / "runs" / variant.folder / run.name
+
+    def scenes_of(run: PlannedRun) -> list:
+        return [scenes[name] for name in run.scenes]
+
     prune_states = bool(cfg.protocol.get("prune_states", False))
+    finished = {run.end for run in kept_for if _finished(folder(run), scenes_of(run))}
+    kept_run_of = {run.end: run for run in kept_for}
     run_dirs: dict[Stream, Path] = {}
     scene_dirs: dict[Stream, Path] = {}
-    finished: set[Stream] = set()
     records = []
     for run in runs:
-        run_dir = output_dir / "runs" / variant.folder / run.name
+        run_dir = folder(run)
         init_state = None if run.is_fresh else run_dirs[run.start] / "state"
         scene_cfgs = [
             OmegaConf.to_container(cfg.protocol.scenes[name], resolve=True) for name in run.scenes
@@ -245,7 +269,7 @@ def _execute(
             "%s: %s (from %s)", variant.folder, format_stream(run.end), format_stream(run.start)
         )
         started = time.perf_counter()
-        if _finished(run_dir, [scenes[name] for name in run.scenes]):
+        if _finished(run_dir, scenes_of(run)):
             summary_path = run_dir / "summary.json"
         else:
             _check_init_state(init_state, run_dir)
@@ -256,8 +280,8 @@ def _execute(
         run_dirs[run.end] = run_dir
         finished.add(run.end)
         if prune_states:
-            for end in states_no_longer_needed(runs, finished):
-                (run_dirs[end] / "state" / STATE_FILE).unlink(missing_ok=True)
+            for end in states_no_longer_needed(kept_for, finished):
+                (folder(kept_run_of[end]) / "state" / STATE_FILE).unlink(missing_ok=True)
         records.append(
             {
                 "strategy": variant.strategy,
@@ -389,8 +413,9 @@ def _run_replicate(
     scene_dirs_of: dict[str, dict[Stream, Path]] = {}
     records = []
     for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
+        kept_for = plan_runs(_streams_kept_for(rep_cfg, streams, variant) + needed)
         scene_dirs, run_records = _execute(
-            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights, scenes
+            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights, scenes, kept_for
         )
         records += [{"replicate": replicate.index, **record} for record in run_records]
         errors[variant] = {
