@@ -224,8 +224,8 @@ def _check_init_state(init_state: Path | None, run_dir: Path) -> None:
     if not (init_state / STATE_FILE).is_file():
         raise FileNotFoundError(
             f"{init_state / STATE_FILE} is missing, and the run {run_dir} continues from it: "
-            "protocol.prune_states deletes a state once no run then planned needs it. Delete "
-            f"{init_state.parent} to have it run again first"
+            "protocol.prune_states deleted it when no run of the protocol was left to continue "
+            f"from it. Delete {init_state.parent} to have it run again first"
         )
 
 
