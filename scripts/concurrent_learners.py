@@ -22,10 +22,10 @@ import time
 from collections.abc import Callable
 
 import torch
-from update_cycle_benchmark import _frozen_encoders, _toy_triplet
+from update_cycle_benchmark import _cached_features, _frozen_encoders, _toy_triplet
 
-from continual_slam.learning import TripletFeatures, forward_triplet
-from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
+from continual_slam.learning import forward_triplet
+from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 
 
@@ -35,15 +35,7 @@ def _learner_cycles(batch: int, height: int, width: int, cycles: int) -> Callabl
     _frozen_encoders(depth_net, pose_net)
     loss = SelfSupervisedLoss()
     triplet = _toy_triplet(batch, height, width, torch.device("cpu"))
-    with torch.no_grad():
-        features = TripletFeatures(
-            depth=depth_net.encode(triplet.target),
-            pose_earlier_target=pose_net.encode(triplet.earlier, triplet.target)[-1],
-            pose_target_later=pose_net.encode(triplet.target, triplet.later)[-1],
-            identity_errors=identity_reprojection_errors(
-                triplet.target, [triplet.earlier, triplet.later]
-            ),
-        )
+    features = _cached_features(depth_net, pose_net, triplet)
     parameters = [p for p in [*depth_net.parameters(), *pose_net.parameters()] if p.requires_grad]
     optimizer = torch.optim.Adam(parameters, lr=1e-4)
 

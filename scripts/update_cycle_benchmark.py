@@ -49,6 +49,20 @@ def _toy_triplet(batch: int, height: int, width: int, device: torch.device) -> T
     )
 
 
+@torch.no_grad()
+def _cached_features(depth_net: DepthNet, pose_net: PoseNet, triplet: Triplet) -> TripletFeatures:
+    """What the fast path computes once per triplet: the frozen encoders' features and the
+    identity reprojection errors."""
+    return TripletFeatures(
+        depth=depth_net.encode(triplet.target),
+        pose_earlier_target=pose_net.encode(triplet.earlier, triplet.target)[-1],
+        pose_target_later=pose_net.encode(triplet.target, triplet.later)[-1],
+        identity_errors=identity_reprojection_errors(
+            triplet.target, [triplet.earlier, triplet.later]
+        ),
+    )
+
+
 def _summary(seconds: list[float]) -> dict[str, float]:
     return {"median": statistics.median(seconds), "min": min(seconds), "max": max(seconds)}
 
@@ -73,15 +87,7 @@ def main() -> None:
     loss = SelfSupervisedLoss()
     triplet = _toy_triplet(args.batch, args.height, args.width, device)
     size = (args.height, args.width)
-    with torch.no_grad():
-        features = TripletFeatures(
-            depth=depth_net.encode(triplet.target),
-            pose_earlier_target=pose_net.encode(triplet.earlier, triplet.target)[-1],
-            pose_target_later=pose_net.encode(triplet.target, triplet.later)[-1],
-            identity_errors=identity_reprojection_errors(
-                triplet.target, [triplet.earlier, triplet.later]
-            ),
-        )
+    features = _cached_features(depth_net, pose_net, triplet)
     parameters = [p for p in [*depth_net.parameters(), *pose_net.parameters()] if p.requires_grad]
 
     def cycle() -> None:
