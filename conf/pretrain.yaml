@@ -10,6 +10,7 @@ defaults:
 
 task: pretrain
 seed: 0
+resume: false               # true: continue from <hydra.run.dir>/checkpoints/last.ckpt if there
 
 data:
   scenes:                   # one pre-training scene per entry, each merged into `dataset`

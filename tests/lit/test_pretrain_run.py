@@ -106,3 +106,37 @@ def test_the_first_steps_train_without_the_automask(tmp_path: Path):
     assert len(fractions) == 4
     # the fraction of pixels the loss keeps: all of them without the auto-mask
     assert fractions[:2] == [1.0, 1.0] and max(fractions[2:]) < 1.0, fractions
+
+
+def _resume_config(save_dir: Path, epochs: int, resume: bool):
+    """Two steps of two shuffled, augmented triplets per epoch."""
+    cfg = compose_config(
+        "pretrain",
+        [
+            "experiment=smoke",
+            "logger=none",
+            "data.batch_size=2",
+            "dataset.num_frames=4",
+            f"trainer.max_epochs={epochs}",
+            "log_images_every_n_steps=0",
+            f"resume={str(resume).lower()}",
+        ],
+    )
+    with open_dict(cfg):
+        cfg.trainer.enable_progress_bar = False
+    return cfg
+
+
+def test_a_pretraining_resumed_from_its_last_checkpoint_ends_as_the_uninterrupted_one(
+    tmp_path: Path,
+):
+    uninterrupted = run_pretraining(_resume_config(tmp_path, 2, False), tmp_path / "whole")
+    stopped = tmp_path / "stopped"
+    run_pretraining(_resume_config(tmp_path, 1, False), stopped)  # as if killed after epoch 1
+    resumed = run_pretraining(_resume_config(tmp_path, 2, True), stopped)
+    expected, got = (torch.load(w, weights_only=True) for w in (uninterrupted, resumed))
+    for net in ("depth_net", "pose_net"):
+        assert list(got[net]) == list(expected[net])
+        assert all(torch.equal(got[net][k], expected[net][k]) for k in expected[net]), net
+    # the resumed fit ran epoch 2 only: its checkpoint is the second epoch's
+    assert [p.name for p in (stopped / "checkpoints").glob("epoch=*")] == ["epoch=1-step=4.ckpt"]

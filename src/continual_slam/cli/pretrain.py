@@ -24,6 +24,10 @@ log = logging.getLogger(__name__)
 def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
     """Pre-train on `cfg.dataset`; returns the path of the saved weights (`weights.pt`).
 
+    With `resume: true` a run whose folder holds `checkpoints/last.ckpt` (the newest epoch's)
+    continues from it, as the uninterrupted run would have (PretrainModule's checkpoints carry
+    the random states); without a checkpoint it starts from the beginning.
+
     Under DDP (`trainer.strategy=ddp`) every rank runs this function: Lightning re-launches
     train.py for a node's further ranks in rank zero's Hydra folder (srun or torchrun start them
     instead on a cluster). Only global rank zero logs the hyperparameters and writes weights.pt;
@@ -70,7 +74,12 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
     if trainer.is_global_zero:  # known once the Trainer is built, also on other nodes
         for logger in loggers:
             logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
-    trainer.fit(module, train_dataloaders=train_loader, val_dataloaders=val_loader)
+    trainer.fit(
+        module,
+        train_dataloaders=train_loader,
+        val_dataloaders=val_loader,
+        ckpt_path=_resume_checkpoint(cfg, checkpoint.dirpath),
+    )
     weights_path = output_dir / "weights.pt"
     if trainer.is_global_zero:  # DDP keeps parameters equal (BatchNorm statistics: rank 0's)
         save_weights(
@@ -88,3 +97,15 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         log.info("pre-trained weights written to %s", weights_path)
     trainer.strategy.barrier("pretrain weights saved")  # no rank returns before the file exists
     return weights_path
+
+
+def _resume_checkpoint(cfg: DictConfig, checkpoint_dir: str | Path) -> Path | None:
+    """`<checkpoint_dir>/last.ckpt` when `cfg.resume` is set and that file exists, else None."""
+    if not cfg.get("resume", False):
+        return None
+    last = Path(checkpoint_dir) / "last.ckpt"
+    if not last.exists():
+        log.info("resume: no checkpoint %s yet, pre-training from the start", last)
+        return None
+    log.info("resuming pre-training from %s", last.resolve())
+    return last

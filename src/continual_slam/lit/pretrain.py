@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import logging
 from collections.abc import Callable, Iterable
 
 import lightning as L
@@ -15,6 +16,8 @@ from continual_slam.learning import forward_triplet
 from continual_slam.lit.image_logging import log_image_pairs
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
+
+log = logging.getLogger(__name__)
 
 OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
 SchedulerFactory = Callable[[torch.optim.Optimizer], torch.optim.lr_scheduler.LRScheduler]
@@ -35,6 +38,10 @@ class PretrainModule(L.LightningModule):
     augmentation: the training batches' flip and colour jitter (the authors pre-train with
     Monodepth2's; None trains on the triplets as they are), drawn from a generator seeded with
     `augmentation_seed`; validation never augments.
+
+    Checkpoints carry that generator's state and torch's global one (the shuffling sampler draws
+    each epoch's order from it), so a fit resumed from an epoch's checkpoint goes on as the
+    uninterrupted one does, bit for bit (Lightning restores weights, optimiser and counters).
     """
 
     def __init__(
@@ -117,6 +124,23 @@ class PretrainModule(L.LightningModule):
 
     def validation_step(self, batch: Triplet, batch_idx: int) -> torch.Tensor:
         return self._shared_step(batch, "val")
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint["random_states"] = {
+            "torch": torch.get_rng_state(),
+            "augmentation": self.augmentation_generator.get_state(),
+        }
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        states = checkpoint.get("random_states")
+        if states is None:
+            log.warning(
+                "the checkpoint holds no random states (written by an earlier version): the "
+                "resumed fit shuffles and augments differently from the uninterrupted one"
+            )
+            return
+        torch.set_rng_state(states["torch"])
+        self.augmentation_generator.set_state(states["augmentation"])
 
     def configure_optimizers(self):
         optimizer = self.optimizer_factory(self.parameters())
