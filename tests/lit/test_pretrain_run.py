@@ -12,6 +12,7 @@ import pytest
 import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
+from tests.testing.state import assert_same_state
 
 from continual_slam.cli.pretrain import run_pretraining
 from continual_slam.networks import DepthNet, PoseNet
@@ -42,7 +43,7 @@ def test_train_py_pretrains_and_writes_weights_checkpoint_and_wandb_run(repo_roo
     assert result.returncode == 0, result.stderr[-3000:]
     assert (run_dir / "weights.pt").is_file()
     last = run_dir / "checkpoints" / "last.ckpt"
-    assert last.is_symlink() and last.resolve() == next(last.parent.glob("epoch=0-step=3.ckpt"))
+    assert last.is_symlink() and last.resolve() == last.parent / "epoch=0-step=3.ckpt"
     wandb_runs = list((run_dir / "wandb").glob("offline-run-*"))
     assert wandb_runs, "no offline W&B run was written"
     assert list(wandb_runs[0].glob("*.wandb")), "the W&B run holds no history file"
@@ -108,7 +109,7 @@ def test_the_first_steps_train_without_the_automask(tmp_path: Path):
     assert fractions[:2] == [1.0, 1.0] and max(fractions[2:]) < 1.0, fractions
 
 
-def _resume_config(save_dir: Path, epochs: int, resume: bool):
+def _resume_config(epochs: int, resume: bool):
     """Two steps of two shuffled, augmented triplets per epoch."""
     cfg = compose_config(
         "pretrain",
@@ -130,13 +131,12 @@ def _resume_config(save_dir: Path, epochs: int, resume: bool):
 def test_a_pretraining_resumed_from_its_last_checkpoint_ends_as_the_uninterrupted_one(
     tmp_path: Path,
 ):
-    uninterrupted = run_pretraining(_resume_config(tmp_path, 2, False), tmp_path / "whole")
+    uninterrupted = run_pretraining(_resume_config(2, False), tmp_path / "whole")
     stopped = tmp_path / "stopped"
-    run_pretraining(_resume_config(tmp_path, 1, False), stopped)  # as if killed after epoch 1
-    resumed = run_pretraining(_resume_config(tmp_path, 2, True), stopped)
+    run_pretraining(_resume_config(1, False), stopped)  # as if killed after epoch 1
+    resumed = run_pretraining(_resume_config(2, True), stopped)
     expected, got = (torch.load(w, weights_only=True) for w in (uninterrupted, resumed))
     for net in ("depth_net", "pose_net"):
-        assert list(got[net]) == list(expected[net])
-        assert all(torch.equal(got[net][k], expected[net][k]) for k in expected[net]), net
+        assert_same_state(expected[net], got[net], net)
     # the resumed fit ran epoch 2 only: its checkpoint is the second epoch's
     assert [p.name for p in (stopped / "checkpoints").glob("epoch=*")] == ["epoch=1-step=4.ckpt"]

@@ -162,34 +162,43 @@ def run_config(
     return OmegaConf.create(container)
 
 
+def _main_streams(cfg: DictConfig, streams: ProtocolStreams) -> list[Stream]:
+    """What every strategy runs at the configured c: Table 3's rows and Fig. 5/6's stream."""
+    pretrain = str(cfg.protocol.pretraining)
+    main = [stream for stream, _ in streams.table_streams]
+    main.append((pretrain, *cfg.protocol.retention_figure.stream))
+    return main
+
+
+def _ablation_streams(cfg: DictConfig) -> list[Stream]:
+    """What each of Table 6's rows runs (protocol.ablation.streams after the pre-training)."""
+    pretrain = str(cfg.protocol.pretraining)
+    return [(pretrain, *stream) for stream in cfg.protocol.ablation.streams]
+
+
 def _needed_streams(
     cfg: DictConfig, streams: ProtocolStreams, with_ablation: bool = True
 ) -> dict[Variant, list[Stream]]:
-    """The streams each variant runs: all rows of Table 3 for every strategy at the configured
-    c, the ablation streams for the ablation strategy at each of its c (if `with_ablation`)."""
-    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
-    main = [stream for stream, _ in streams.table_streams]
-    main.append((pretrain, *protocol.retention_figure.stream))
+    """The streams each variant runs: the main streams for every strategy at the configured c,
+    the ablation streams for the ablation strategy at each of its c (if `with_ablation`)."""
+    main = _main_streams(cfg, streams)
     needed: dict[Variant, list[Stream]] = {}
-    for strategy in protocol.strategies:
+    for strategy in cfg.protocol.strategies:
         needed[Variant(str(strategy), int(cfg.adaptation.update_cycles))] = list(main)
-    ablation = [(pretrain, *stream) for stream in protocol.ablation.streams]
     for variant in _ablation_variants(cfg) if with_ablation else []:
-        needed.setdefault(variant, []).extend(ablation)
+        needed.setdefault(variant, []).extend(_ablation_streams(cfg))
     return needed
 
 
 def _streams_kept_for(cfg: DictConfig, streams: ProtocolStreams, variant: Variant) -> list[Stream]:
     """The streams a later call of the protocol in the same folder may run for `variant`,
-    whichever strategies and replicates it is given: Table 3's rows at the configured c, the
-    ablation's streams for an ablation variant. protocol.prune_states keeps what they need."""
-    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    whichever strategies and replicates it is given: the main streams at the configured c, the
+    ablation's for an ablation variant. protocol.prune_states keeps what they need."""
     kept: list[Stream] = []
     if variant == Variant(variant.strategy, int(cfg.adaptation.update_cycles)):
-        kept += [stream for stream, _ in streams.table_streams]
-        kept.append((pretrain, *protocol.retention_figure.stream))
+        kept += _main_streams(cfg, streams)
     if variant in _ablation_variants(cfg):
-        kept += [(pretrain, *stream) for stream in protocol.ablation.streams]
+        kept += _ablation_streams(cfg)
     return kept
 
 
@@ -309,8 +318,7 @@ def _scores(errors: Mapping[Stream, Mapping], streams: ProtocolStreams) -> dict 
 def _ablation_rows(cfg: DictConfig, errors: Mapping[Variant, Mapping]) -> list[dict]:
     """Per row of the ablation (_ablation_variants): adapted frames per second over its streams
     (relative to the first row), the mean optimiser steps per learner and frame, the errors."""
-    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
-    streams = [(pretrain, *stream) for stream in protocol.ablation.streams]
+    streams = _ablation_streams(cfg)
     rows = []
     for variant in _ablation_variants(cfg):
         measured = errors[variant]
@@ -458,9 +466,8 @@ def _heading_change(scene) -> float | None:
 
 def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
     """Table 6's rows with one value per replicate that ran the ablation."""
-    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     ran = [entry for entry in entries if "ablation_rows" in entry]
-    streams = [format_stream((pretrain, *stream)) for stream in protocol.ablation.streams]
+    streams = [format_stream(stream) for stream in _ablation_streams(cfg)]
     rows = []
     for i, variant in enumerate(_ablation_variants(cfg)):
         per_replicate = [entry["ablation_rows"][i] for entry in ran]
@@ -475,7 +482,7 @@ def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
             }
         )
     return {
-        "strategy": str(protocol.ablation.strategy),
+        "strategy": str(cfg.protocol.ablation.strategy),
         "replicates": [entry["replicate"] for entry in ran],
         "streams": streams,
         "rows": rows,
