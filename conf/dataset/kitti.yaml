@@ -10,6 +10,7 @@ speed_source: file          # file: sequences/XX/speed.txt (cslam synth writes o
                             # poses: derived from ground truth and times (not a sensor)
                             # oxts: KITTI raw GPS/IMU velocities, sequences 00-10 except 03
 raw_root: null              # for oxts: the KITTI raw folder holding 2011_09_30/, 2011_10_03/
+depth_root: null            # KITTI annotated depth (drive folders, e.g. train/); null: depth/*.npy
 first_frame: 0              # the frames used: first_frame..last_frame (inclusive), every stride-th
 last_frame: null            # null: the sequence's last frame
 stride: 1

@@ -9,6 +9,11 @@ Layout (what the KITTI odometry benchmark ships, plus two optional synthetic ext
     ROOT/sequences/XX/depth/NNNNNN.npy     optional: float32 z-depth in metres (inf: sky)
     ROOT/poses/XX.txt                      optional ground truth: camera-to-world 3x4 per image
 
+Instead of depth/, ground-truth depth can come from KITTI's annotated depth maps (depth_root,
+`continual_slam.data.kitti_depth`) for sequences cut from a KITTI raw drive (00-10 but 03), colour
+camera only: odometry frame i is raw frame `RawDrive.first_frame + i`, and frames KITTI did not
+annotate (the first and last 5 of each drive) have no depth.
+
 Intrinsics come from the P row of the image folder's camera (P2 for image_2, P0 for image_0),
 rescaled to the configured image size. Images are decoded lazily, one per item. Speed comes from
 speed.txt, from the ground-truth poses and times, or from the KITTI raw OXTS recordings
@@ -31,7 +36,8 @@ from continual_slam.data.files import (
     read_rgb_image,
 )
 from continual_slam.data.frame_range import select_frames
-from continual_slam.data.kitti_raw import oxts_speeds_mps, raw_drive
+from continual_slam.data.kitti_depth import kitti_depth_path, read_kitti_depth_png
+from continual_slam.data.kitti_raw import ODOMETRY_RAW_DRIVES, oxts_speeds_mps, raw_drive
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
@@ -87,7 +93,9 @@ class KittiOdometrySequence(SceneDataset):
     needs raw_root: the KITTI raw folder holding the date folders); environment: the label of
     the domain the scene belongs to (continual learning keeps one replay share per label);
     resize_policy: "resize" or "crop" (`continual_slam.data.resize.ImageFit`); first_frame,
-    last_frame (inclusive, None: the last), stride: the files' frames the scene uses.
+    last_frame (inclusive, None: the last), stride: the files' frames the scene uses;
+    depth_root: None (ground-truth depth from depth/*.npy, if present) or the folder of KITTI's
+    annotated depth holding the drive folders (e.g. the depth benchmark's train/), for image_2.
 
     Attributes, over the N used frames: frame_numbers (N,) their numbers in the sequence's files
     (item i and row i of every array belong to frame_numbers[i]); times_s, speeds_mps (N,);
@@ -109,6 +117,7 @@ class KittiOdometrySequence(SceneDataset):
         first_frame: int = 0,
         last_frame: int | None = None,
         stride: int = 1,
+        depth_root: str | Path | None = None,
     ) -> None:
         self.root = Path(root).expanduser()
         self.sequence = f"{sequence:02d}" if isinstance(sequence, int) else str(sequence)
@@ -145,12 +154,8 @@ class KittiOdometrySequence(SceneDataset):
         projection = self._projection(sequence_dir / "calib.txt")
         K_native = torch.as_tensor(projection[:, :3], dtype=torch.float64)
         self.K = self.fit.intrinsics(K_native).float()
-        depth_dir = sequence_dir / "depth"
-        self.depth_paths = (
-            [depth_dir / f"{path.stem}.npy" for path in self.image_paths]
-            if depth_dir.is_dir()
-            else None
-        )
+        self.depth_root = None if depth_root is None else Path(depth_root).expanduser()
+        self.depth_paths = self._depth_paths(sequence_dir)
 
     # --- reading the files -------------------------------------------------------------------
 
@@ -168,6 +173,35 @@ class KittiOdometrySequence(SceneDataset):
         if not (sequence_dir / camera).is_dir():
             raise DatasetFormatError(f"image folder {sequence_dir / camera} not found")
         return sequence_dir / camera
+
+    def _depth_paths(self, sequence_dir: Path) -> list[Path] | None:
+        """The ground-truth depth file of each used frame, or None without depth."""
+        if self.depth_root is None:
+            depth_dir = sequence_dir / "depth"
+            if not depth_dir.is_dir():
+                return None
+            return [depth_dir / f"{path.stem}.npy" for path in self.image_paths]
+        if self.image_dir.name != "image_2":
+            raise ValueError(
+                f"depth_root needs camera image_2, not {self.image_dir.name}: KITTI's annotated "
+                "depth exists for the colour cameras only"
+            )
+        if self.sequence not in ODOMETRY_RAW_DRIVES:
+            raise DatasetFormatError(
+                f"depth_root is set, but KITTI odometry sequence {self.sequence!r} has no KITTI "
+                f"raw drive and so no annotated depth (only {', '.join(ODOMETRY_RAW_DRIVES)} do)"
+            )
+        drive = raw_drive(self.sequence)
+        paths = [
+            kitti_depth_path(self.depth_root, drive, drive.first_frame + int(i))
+            for i in self.frame_numbers
+        ]
+        if not paths[0].parent.is_dir():
+            raise DatasetFormatError(
+                f"annotated depth folder {paths[0].parent} not found (sequence {self.sequence} "
+                f"is {drive.describe()}); depth_root must hold {drive.folder_name}/"
+            )
+        return paths
 
     def _projection(self, calib_path: Path) -> np.ndarray:
         matrices = read_calibration(calib_path)
@@ -270,13 +304,19 @@ class KittiOdometrySequence(SceneDataset):
         return self.depth_paths is not None
 
     def depth_m(self, index: int) -> Tensor | None:
-        """(1, H, W) float32 ground-truth z-depth in metres (inf: sky), or None without depth."""
+        """(1, H, W) float32 ground-truth z-depth in metres (inf: sky, NaN: no measurement), or
+        None without depth or, with depth_root, for a frame KITTI did not annotate."""
         if self.depth_paths is None:
             return None
         path = self.depth_paths[index]
-        if not path.is_file():
-            raise DatasetFormatError(f"depth file {path} not found")
-        depth = np.load(path)
+        if self.depth_root is None:
+            if not path.is_file():
+                raise DatasetFormatError(f"depth file {path} not found")
+            depth = np.load(path)
+        elif path.is_file():
+            depth = read_kitti_depth_png(path)
+        else:
+            return None  # annotated drives skip their first and last frames
         if depth.ndim != 2 or depth.shape != tuple(self.native_size):
             raise DatasetFormatError(
                 f"{path} has shape {depth.shape}, expected the image size {tuple(self.native_size)}"

@@ -1,0 +1,43 @@
+"""Loop closures against the ground truth's revisits: precision and recall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from continual_slam.evaluation.loop_metrics import loop_detection_quality, pose_distance
+
+
+def _lap(frames_per_lap: int = 20, laps: float = 1.5, radius_m: float = 10.0) -> np.ndarray:
+    """Cameras on a circle, looking along it: (N, 4, 4), the start revisited after a lap."""
+    angles = np.arange(int(frames_per_lap * laps)) * 2 * np.pi / frames_per_lap
+    T = np.tile(np.eye(4), (len(angles), 1, 1))
+    for T_i, a in zip(T, angles, strict=True):
+        T_i[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+        T_i[:3, 3] = [radius_m * np.cos(a), 0.0, radius_m * np.sin(a)]
+    return T
+
+
+def test_pose_distance():
+    T = _lap()
+    distance, angle = pose_distance(T[0], T[5])  # a quarter circle
+    assert distance == pytest.approx(10 * np.sqrt(2)) and angle == pytest.approx(90.0)
+
+
+def test_true_and_false_loops_and_the_revisits_recalled():
+    T = _lap()  # frames 20-29 revisit frames 0-9
+    pairs = [(0, 20, True), (3, 23, False), (0, 25, True), (1, 21, True)]
+    quality = loop_detection_quality(pairs, T, exclude_recent=10)
+    assert quality["revisit_frames"] == 10 and quality["revisits"] == 1
+    assert quality["loops_true_accepted"] == 2 and quality["loops_false_accepted"] == 1
+    assert quality["loop_precision"] == pytest.approx(2 / 3)
+    assert quality["loop_candidate_precision"] == pytest.approx(3 / 4)
+    assert quality["loop_recall"] == pytest.approx(2 / 10)
+    assert quality["revisit_recall"] == 1.0
+
+
+def test_no_loops_and_no_revisits():
+    T = _lap(laps=0.9)
+    quality = loop_detection_quality([], T, exclude_recent=5)
+    assert quality["revisit_frames"] == 0 and quality["loop_recall"] is None
+    assert quality["loop_precision"] is None and quality["revisit_recall"] is None
