@@ -66,6 +66,7 @@ nav:
   - Evaluation and the protocol:
       - The protocol: protocol.md
       - Loop closure: loop_closure.md
+      - Depth and map quality: depth_and_maps.md
       - Fidelity to the paper: fidelity.md
   - Performance: performance.md
   - Scaling out: scaling.md

@@ -16,6 +16,8 @@ defaults:
 task: adapt
 seed: 0
 init_state: null            # start from another run's state/ folder instead of model.weights
+checks: {}                  # pipeline checks: {metrics.json key: minimum}; the run fails unless
+                            # some scene reaches each (experiment=smoke_slam: a loop, a map)
 
 # adaptation: the online updates' options, a typed schema with one default each: the fields
 # of continual_slam.lit.options.AdaptationOptions (each explained in its docstring), composed
@@ -31,6 +33,14 @@ outputs:
                             # so a killed run keeps them; continual_slam.evaluation.overlay)
   figures: true             # per scene trajectory.png and diagnostics.png, per run summary.png;
                             # false leaves them out (long sweeps), not the files they show
+
+evaluation:
+  depth:                    # the depth against the scenes' ground truth (where they have it):
+                            # per used frame (metrics.json depth_*, frames.csv abs_rel) and on
+                            # stream.heldout_scenes after each scene (depth forgetting)
+    min_depth_m: 0.001      # ground-truth pixels outside [min, max] are not scored; the
+    max_depth_m: 80.0       # prediction is clamped to it (80 m as on KITTI, Monodepth2)
+    heldout_frames: 8       # frames per held-out scene, evenly spaced
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never

@@ -45,6 +45,17 @@ stream:
       height: ${stream.height}
       width: ${stream.width}
       cache_dir: ${stream.cache_dir}
+  heldout_scenes:             # depth forgetting: other instances of the environments
+    - &heldout_scene
+      _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
+      environment: cityscapes_like
+      scene: 900
+      num_frames: 8
+      height: ${stream.height}
+      width: ${stream.width}
+      cache_dir: ${stream.cache_dir}
+    - {<<: *heldout_scene, environment: kitti_like}
+    - {<<: *heldout_scene, environment: robotcar_like}
 pretraining:
   steps: 4
   batch_size: 2

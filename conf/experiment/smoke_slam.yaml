@@ -1,11 +1,17 @@
 # @package _global_
-# The smoke with pose-graph SLAM (about two minutes on 2 cores): python train.py experiment=smoke_slam
+# A pipeline check, not a demonstration (about two minutes on 2 cores):
+#   python train.py experiment=smoke_slam
 # experiment=smoke through slam=gtsam, with the loop settings its 80-frame loop scene and barely
-# trained networks need; the loop scene proposes, verifies and accepts its revisits and writes a
-# non-empty map.ply. The numbers mean nothing (the networks are barely trained).
+# trained networks need: the loop scene proposes, verifies and accepts its revisits and writes
+# map.ply, map_reference.ply and the map and depth metrics. The numbers mean nothing (the
+# networks are barely trained; the map holds a handful of points); `checks` makes the run fail
+# unless a loop was accepted and the map has points. What loop closure buys: experiment=loop.
 defaults:
   - smoke
   - override /slam: gtsam
+checks:
+  loops_accepted: 1           # some scene closed a loop
+  map_points: 1               # and wrote a non-empty map.ply
 slam:
   detector:
     exclude_recent: 30        # the default 250 exceeds the scene; one lap is 68 frames

@@ -47,3 +47,9 @@ scenes:
     cache_dir: ${stream.cache_dir}
   - {<<: *kitti_scene, scene: 1}
   - {<<: *robotcar_scene, scene: 2}
+heldout_scenes:             # depth forgetting (evaluation.depth): other instances of each
+                            # environment, never trained on; evaluation.depth.heldout_frames of
+                            # each are scored before the first scene and after every scene
+  - {<<: *cityscapes_scene, scene: 900, num_frames: 40}
+  - {<<: *kitti_scene, scene: 900, num_frames: 40}
+  - {<<: *robotcar_scene, scene: 900, num_frames: 40}

@@ -22,6 +22,7 @@ from continual_slam.deploy.outputs import (
     write_frame_diagnostics,
     write_scene_outputs,
 )
+from continual_slam.evaluation.depth_metrics import score_depth
 from continual_slam.evaluation.frame_diagnostics import (
     CycleLosses,
     FrameRecord,
@@ -205,6 +206,7 @@ def test_ground_truth_steps_span_skipped_frames():
 
 def test_a_record_round_trips_through_a_weights_only_checkpoint():
     record = FrameRecord(3, None, 0.3, 7.5, 0.8, 0.79, 1.2, 9.5, {"expert": CycleLosses(0.2, 0.1)})
+    record.depth_score = score_depth(np.full((2, 2), 2.0), np.full((2, 2), 4.0))
     buffer = io.BytesIO()
     torch.save([record.to_dict()], buffer)
     buffer.seek(0)

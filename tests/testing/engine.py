@@ -103,6 +103,7 @@ def run_scene(
     slam=None,
     asynchronous=None,
     options: AdaptationOptions | None = None,
+    depth_scorer=None,
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
 
@@ -131,6 +132,7 @@ def run_scene(
         fast_path=reuses,
         on_checkpoint=on_checkpoint,
         resume=resume,
+        depth_scorer=depth_scorer,
     )
     trainer = L.Trainer(
         accelerator="cpu",

@@ -84,6 +84,8 @@ class ToyScene:
     `continual_slam.data.masks`); pixels inside a box get valid_mask 0.
     """
 
+    has_depth = True  # every frame has its exact depth
+
     def __init__(
         self,
         num_frames: int = 24,

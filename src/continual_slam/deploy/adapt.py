@@ -9,9 +9,10 @@ scene, resumable); `init_state=PATH` starts from another run's state folder inst
 from __future__ import annotations
 
 import inspect
+import json
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import lightning as L
@@ -20,6 +21,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from continual_slam.deploy.build import build_loggers, build_networks, build_trainer
 from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.deploy.depth_evaluation import DepthEvaluation
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     evenly_spaced,
@@ -75,14 +77,33 @@ def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None
     started_at = time.perf_counter()
     deployment = deployment_from_config(cfg, output_dir)
     init_state = cfg.get("init_state")
-    return run_stream(
+    summary_path = run_stream(
         deployment,
         ConfiguredScenes(cfg.stream.scenes),
         output_dir,
         command=command,
         init_state=Path(str(init_state)) if init_state else None,
         started_at=started_at,
+        heldout_scenes=ConfiguredScenes(cfg.stream.get("heldout_scenes") or []),
     )
+    check_pipeline(summary_path, cfg.get("checks") or {})
+    return summary_path
+
+
+def check_pipeline(summary_path: Path, minimums: Mapping[str, float]) -> None:
+    """Raise RuntimeError unless, for each metrics.json key of `minimums` (the config's
+    `checks`), some scene of the run reached that value: what a pipeline check such as
+    experiment=smoke_slam can assert about a run whose numbers mean nothing."""
+    rows = json.loads(Path(summary_path).read_text())["scenes"]
+    unmet = []
+    for key, minimum in minimums.items():
+        best = max((row.get(key) or 0 for row in rows), default=0)
+        if best < minimum:
+            unmet.append(f"{key} >= {minimum} (the most: {best})")
+    if unmet:
+        raise RuntimeError(
+            f"{summary_path}: the run's pipeline check failed, no scene has {'; '.join(unmet)}"
+        )
 
 
 def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
@@ -121,6 +142,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
         start_step=start_step,
         overlay_video=bool(cfg.outputs.video),
         figures=bool(cfg.outputs.figures),
+        depth=DepthEvaluation(**OmegaConf.to_container(cfg.evaluation.depth, resolve=True)),
     )
 
 

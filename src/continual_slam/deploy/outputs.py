@@ -15,6 +15,8 @@ import numpy as np
 from lightning.pytorch.loggers import Logger, WandbLogger
 
 from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.deploy.depth_evaluation import DepthForgetting
+from continual_slam.evaluation.depth_metrics import summarise_depth_scores
 from continual_slam.evaluation.frame_diagnostics import (
     frames_table,
     mean_update_steps,
@@ -29,6 +31,7 @@ from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
 from continual_slam.lit.online import OnlineAdaptationModule
 from continual_slam.provenance import git_revision
+from continual_slam.slam import SceneGroundTruth
 
 
 class RunWriter:
@@ -42,7 +45,12 @@ class RunWriter:
         self.loggers = list(loggers or [])
         self.figures = figures
         path = self.output_dir / "summary.json"
-        self.summary: list[dict] = json.loads(path.read_text())["scenes"] if path.exists() else []
+        saved = json.loads(path.read_text()) if path.exists() else {}
+        self.summary: list[dict] = saved.get("scenes", [])
+        #: the depth-forgetting rows written so far (`DepthForgetting.rows`), for a resume
+        self.depth_forgetting_rows: list[dict] = (saved.get("depth_forgetting") or {}).get(
+            "rows", []
+        )
 
     def write_scene(
         self, folder_name: str, module: OnlineAdaptationModule, scene, wall_s: float, step: int
@@ -61,27 +69,37 @@ class RunWriter:
         self.summary.append({"scene": folder_name, **metrics})
         return metrics
 
-    def write_summary(self, command: str | None, wall_seconds: float) -> Path:
+    def write_summary(
+        self, command: str | None, wall_seconds: float, forgetting: DepthForgetting | None = None
+    ) -> Path:
         """summary.json: the scene rows and where they came from (git revision, the command
-        line, the wall time of this call)."""
+        line, the wall time of this call), and the depth-forgetting report when tracked."""
         content = {
             "scenes": self.summary,
             "git": git_revision(),
             "command": command,
             "wall_seconds": wall_seconds,
         }
+        if forgetting is not None:
+            content["depth_forgetting"] = forgetting.report()
         path = self.output_dir / "summary.json"
         atomic_write_bytes(path, (json.dumps(content, indent=2) + "\n").encode())
         return path
 
-    def finish(self) -> None:
-        """summary.png (to the loggers too) and the summary table on the console."""
+    def finish(self, forgetting: DepthForgetting | None = None) -> None:
+        """summary.png and depth_forgetting.png (to the loggers too) and the summary table on
+        the console."""
+        figures = []
         if self.summary and self.figures:
-            figure = self.output_dir / "summary.png"
-            plot_run_summary(figure, self.output_dir / "scenes", self.summary)
+            figures.append(("summary", self.output_dir / "summary.png"))
+            plot_run_summary(figures[-1][1], self.output_dir / "scenes", self.summary)
+        if forgetting is not None and forgetting.rows and self.figures:
+            figures.append(("depth_forgetting", self.output_dir / "depth_forgetting.png"))
+            forgetting.plot(figures[-1][1])
+        for key, figure in figures:
             for logger in self.loggers:
                 if isinstance(logger, WandbLogger):
-                    logger.log_image(key="summary", images=[str(figure)])
+                    logger.log_image(key=key, images=[str(figure)])
         print(format_summary_table(self.summary))
 
 
@@ -108,10 +126,11 @@ def write_scene_outputs(
         **module.input_guard.counts,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "update_steps_mean": mean_update_steps(module.frame_records),
+        **summarise_depth_scores([r.depth_score for r in module.frame_records if r.depth_score]),
         "wall_seconds": wall_s,
         **module.async_summary(),
         **module.slam.summary(),
-        **module.slam.write_outputs(folder),
+        **module.slam.write_outputs(folder, scene_ground_truth(scene)),
     }
     gt_all = getattr(scene, "ground_truth_T_world_cam", None)
     gt = None
@@ -140,6 +159,14 @@ def write_scene_outputs(
     if figure:
         plot_trajectory_top_down(folder / "trajectory.png", pred_T_world_cam, gt, folder.name)
     return metrics
+
+
+def scene_ground_truth(scene) -> SceneGroundTruth:
+    """What the scene knows of the truth for the SLAM backend's outputs (map scoring)."""
+    return SceneGroundTruth(
+        T_world_cam=getattr(scene, "ground_truth_T_world_cam", None),
+        depth_m=scene.depth_m if getattr(scene, "has_depth", False) else None,
+    )
 
 
 def write_frame_diagnostics(

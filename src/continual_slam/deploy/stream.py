@@ -26,10 +26,16 @@ from torch.utils.data import DataLoader, IterableDataset
 
 from continual_slam.allocator import fix_mmap_threshold, release_free_heap
 from continual_slam.deploy.console import SceneProgressBar
+from continual_slam.deploy.depth_evaluation import (
+    DepthEvaluation,
+    DepthForgetting,
+    load_heldout_frames,
+    scene_depth_scorer,
+)
 from continual_slam.deploy.outputs import RunWriter
 from continual_slam.deploy.overlay_recorder import OverlayRecorder
 from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
+from continual_slam.lit.online import DepthScorer, OnlineAdaptationModule, SceneFrames
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.run_state import (
@@ -68,6 +74,8 @@ class Deployment:
       `continual_slam.evaluation.overlay`).
     - `figures`: draw each scene's trajectory.png and diagnostics.png and the run's summary.png
       (`outputs.RunWriter`).
+    - `depth`: how depth is scored against the scenes' ground truth, per frame and on
+      held-out frames (`continual_slam.deploy.depth_evaluation`).
     """
 
     strategy: ContinualStrategy
@@ -80,6 +88,7 @@ class Deployment:
     start_step: int = 0
     overlay_video: bool = False
     figures: bool = True
+    depth: DepthEvaluation = field(default_factory=DepthEvaluation)
 
 
 def cpu_trainer(
@@ -125,9 +134,15 @@ def run_stream(
     command: str | None = None,
     init_state: Path | None = None,
     started_at: float | None = None,
+    heldout_scenes: Sequence = (),
 ) -> Path:
     """Deploy over `scenes` (each with scene_name, environment, len and frames by index, and
-    optionally ground_truth_T_world_cam and times_s); returns the path of summary.json.
+    optionally ground_truth_T_world_cam, times_s and ground-truth depth); returns the path of
+    summary.json.
+
+    `heldout_scenes` (one per environment, with ground-truth depth, never deployed on): the
+    learners' depth is scored on their frames before the first scene and after each
+    (summary.json's `depth_forgetting`, depth_forgetting.png).
 
     A run folder with saved state resumes it; otherwise `init_state` (another run's state
     folder) replaces the strategy's state, and the starting state is saved. `command` is
@@ -153,6 +168,20 @@ def run_stream(
     if deployment.trainer is None:
         deployment = replace(deployment, trainer=cpu_trainer(output_dir, deployment.loggers))
     writer = RunWriter(output_dir, deployment.loggers, deployment.figures)
+    forgetting = None
+    if heldout_scenes:
+        heldout = load_heldout_frames(heldout_scenes, deployment.depth.heldout_frames)
+        forgetting = DepthForgetting(heldout, deployment.depth, writer.depth_forgetting_rows)
+        if forgetting.rows:
+            pass  # resumed: the rows so far come from summary.json
+        elif progress.completed_scenes or checkpoint is not None:
+            log.warning(
+                "%s holds no depth-forgetting rows from the run's start: not tracked", output_dir
+            )
+            forgetting = None
+        else:  # before the first scene, persisted at once so that a resume keeps it
+            forgetting.add_row("start", strategy.seen_environments, strategy)
+            writer.write_summary(command, time.perf_counter() - call_started, forgetting)
     for index in range(len(scenes)):
         scene = scenes[index]
         folder_name = scene_folder_name(index, scene)
@@ -195,16 +224,18 @@ def run_stream(
         )
         step = progress.logger_step + module.frames_total
         writer.write_scene(folder_name, module, scene, wall_s, step)
+        if forgetting is not None:
+            forgetting.add_row(folder_name, [str(scene.environment)], strategy)
         progress.completed_scenes.append(folder_name)
         progress.logger_step = step
         save_run_state(state_dir, strategy.state_dict(), progress)
         remove_scene_checkpoint(state_dir)
         if strategy.buffer is not None:
             strategy.buffer.purge()
-        writer.write_summary(command, time.perf_counter() - call_started)
+        writer.write_summary(command, time.perf_counter() - call_started, forgetting)
         if options.release_heap_after_scene:
             release_free_heap()
-    writer.finish()
+    writer.finish(forgetting)
     return output_dir / "summary.json"
 
 
@@ -234,6 +265,7 @@ def adapt_scene(
         resume=resume,
         on_checkpoint=on_checkpoint,
         fast_path=fast_path,
+        depth_scorer=scene_depth_scorer(scene, deployment.depth),
     )
     first_index = 0 if resume is None else int(resume["next_frame"])
     frames = SceneFrames(scene, first_index)
@@ -250,8 +282,10 @@ def scene_module(
     resume: dict | None = None,
     on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
     fast_path: FastPathOptions | None = None,
+    depth_scorer: DepthScorer | None = None,
 ) -> OnlineAdaptationModule:
-    """The online module of the scene `info` (its noise seeded with seed + info.index)."""
+    """The online module of the scene `info` (its noise seeded with seed + info.index);
+    depth_scorer: scores its depth per frame (`depth_evaluation.scene_depth_scorer`)."""
     return OnlineAdaptationModule(
         deployment.strategy,
         deployment.loss,
@@ -263,6 +297,7 @@ def scene_module(
         on_checkpoint=on_checkpoint,
         resume=resume,
         fast_path=fast_path,
+        depth_scorer=depth_scorer,
     )
 
 

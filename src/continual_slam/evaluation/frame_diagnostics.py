@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.evaluation.depth_metrics import DepthScore
 
 #: why the online loop skips an incoming frame (`continual_slam.lit.input_guard` and the
 #: min-distance gate): undecodable image, timestamp not after the last, image of another size or
@@ -47,7 +48,8 @@ class FrameRecord:
     median_depth_m: median of the odometry learner's last-cycle depth of the step's target
     (frame t-1 of the triplet); losses: per adapting learner, keyed by its name; step_seconds:
     wall time of the frame's step (pose, updates and SLAM backend); gt_step_*: the same step
-    from the ground truth.
+    from the ground truth; depth_score: the median depth's map scored against the scene's
+    ground-truth depth (None without one).
     """
 
     frame_index: int
@@ -62,6 +64,7 @@ class FrameRecord:
     step_seconds: float | None = None
     gt_step_translation_m: float | None = None
     gt_step_rotation_deg: float | None = None
+    depth_score: DepthScore | None = None
 
     @property
     def used(self) -> bool:
@@ -75,6 +78,8 @@ class FrameRecord:
     def from_dict(cls, values: dict) -> FrameRecord:
         values = dict(values)
         values["losses"] = {name: CycleLosses(**l) for name, l in values["losses"].items()}
+        if values.get("depth_score") is not None:
+            values["depth_score"] = DepthScore(**values["depth_score"])
         return cls(**values)
 
 
@@ -129,12 +134,16 @@ _LEADING = (
     "gt_step_rotation_deg",
     "median_depth_m",
 )
+#: the depth columns, from FrameRecord.depth_score: abs rel as predicted (metric) and after
+#: median scaling, and the median scaling factor
+_DEPTH = ("abs_rel", "abs_rel_median_scaled", "depth_scale_factor")
 #: the values a skipped frame never has
 _USED_ONLY = (
     "driven_m",
     "step_translation_m",
     "step_rotation_deg",
     "median_depth_m",
+    "depth_score",
     "step_seconds",
     "gt_step_translation_m",
     "gt_step_rotation_deg",
@@ -144,14 +153,16 @@ _USED_ONLY = (
 def frames_table(
     records: Sequence[FrameRecord], learners: Sequence[str]
 ) -> tuple[list[str], list[list]]:
-    """Column names and one row per record (None for an empty cell), the loss columns
-    `<learner>_loss_first_cycle` / `<learner>_loss_last_cycle` and the optimiser steps
-    `<learner>_update_steps` in the order of `learners`.
+    """Column names and one row per record (None for an empty cell), the depth columns
+    `abs_rel`, `abs_rel_median_scaled`, `depth_scale_factor` (of the depth the row's
+    median_depth_m describes), the loss columns `<learner>_loss_first_cycle` /
+    `<learner>_loss_last_cycle` and the optimiser steps `<learner>_update_steps` in the order
+    of `learners`.
 
     Raises ValueError for records that cannot come from one scene: frame indices not
     increasing, an unknown skip reason, a skipped frame with a step, loss or depth, or a loss of
     a learner not in `learners`."""
-    columns = list(_LEADING)
+    columns = [*_LEADING, *_DEPTH]
     for name in learners:
         columns += [f"{name}_loss_first_cycle", f"{name}_loss_last_cycle", f"{name}_update_steps"]
     columns.append("step_seconds")
@@ -181,6 +192,7 @@ def frames_table(
             int(record.used),
             record.skip_reason,
             *(getattr(record, name) for name in _LEADING[4:]),
+            *_depth_cells(record.depth_score),
         ]
         for name in learners:
             losses = record.losses.get(name)
@@ -188,6 +200,12 @@ def frames_table(
         row.append(record.step_seconds)
         rows.append(row)
     return columns, rows
+
+
+def _depth_cells(score: DepthScore | None) -> list[float | None]:
+    if score is None:
+        return [None] * len(_DEPTH)
+    return [score.metric["abs_rel"], score.median_scaled["abs_rel"], score.scale_factor]
 
 
 def write_frames_csv(path: Path, records: Sequence[FrameRecord], learners: Sequence[str]) -> None:
@@ -207,8 +225,8 @@ def plot_frame_diagnostics(
     path: Path, records: Sequence[FrameRecord], learners: Sequence[str], title: str
 ) -> None:
     """`diagnostics.png`: per frame index, the first / last cycle loss of each learner, the
-    estimated step length against the ground truth's and the speed-integrated distance, and
-    the median depth."""
+    estimated step length against the ground truth's and the speed-integrated distance, the
+    median depth, and the depth's abs rel against the ground truth (metric and median-scaled)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -221,7 +239,9 @@ def plot_frame_diagnostics(
         pairs = [(r.frame_index, v) for r, v in zip(used, values, strict=True) if v is not None]
         return [p[0] for p in pairs], [p[1] for p in pairs]
 
-    figure, (loss_axes, step_axes, depth_axes) = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    figure, (loss_axes, step_axes, depth_axes, error_axes) = plt.subplots(
+        4, 1, figsize=(8, 11), sharex=True
+    )
     for i, name in enumerate(learners):
         for cycle, style in (("first", ":"), ("last", "-")):
             x, y = series(
@@ -243,11 +263,24 @@ def plot_frame_diagnostics(
     x, y = series(r.median_depth_m for r in used)
     depth_axes.plot(x, y, "C1-", marker=".")
     depth_axes.set_ylabel("median depth [m]")
-    depth_axes.set_xlabel("frame index")
-    for axes in (loss_axes, step_axes):
+    scores = [r.depth_score for r in used]
+    for view, style, label in (
+        ("metric", "C3-", "metric"),
+        ("median_scaled", "C4:", "median-scaled"),
+    ):
+        x, y = series(None if s is None else getattr(s, view)["abs_rel"] for s in scores)
+        if x:
+            error_axes.plot(x, y, style, marker=".", label=label)
+    if not any(s is not None for s in scores):
+        error_axes.text(
+            0.5, 0.5, "no ground-truth depth", ha="center", transform=error_axes.transAxes
+        )
+    error_axes.set_ylabel("depth abs rel")
+    error_axes.set_xlabel("frame index")
+    for axes in (loss_axes, step_axes, error_axes):
         if axes.get_legend_handles_labels()[0]:
             axes.legend(loc="best", fontsize="small")
-    for axes in (loss_axes, step_axes, depth_axes):
+    for axes in (loss_axes, step_axes, depth_axes, error_axes):
         axes.grid(alpha=0.3)
     skipped = [r.frame_index for r in records if not r.used]
     loss_axes.set_title(f"{title}: {len(used)} frames used, {len(skipped)} skipped")

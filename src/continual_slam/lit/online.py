@@ -15,6 +15,7 @@ from torch.utils.data import IterableDataset, get_worker_info
 
 from continual_slam.data.files import CorruptImageError
 from continual_slam.data.types import Frame, Triplet
+from continual_slam.evaluation.depth_metrics import DepthScore
 from continual_slam.evaluation.frame_diagnostics import CycleLosses, FrameRecord, step_motion
 from continual_slam.learning import forward_triplet
 from continual_slam.lit.adaptive_cycles import CycleStopRule
@@ -28,6 +29,10 @@ from continual_slam.slam.base import SlamBackend
 from continual_slam.strategies import ContinualStrategy, SceneInfo
 
 log = logging.getLogger(__name__)
+
+DepthScorer = Callable[[int, torch.Tensor], DepthScore | None]
+"""Scores a predicted depth map (H, W) metres of the scene's frame index against its ground
+truth (None where the frame has none)."""
 
 
 @dataclass  # not frozen: Lightning moves batches with apply_to_collection
@@ -117,7 +122,9 @@ class OnlineAdaptationModule(L.LightningModule):
 
     Per-frame diagnostics: `frame_records` holds one FrameRecord per incoming frame (used or
     why skipped, step, speed, losses, median depth, wall time), from values the step computes
-    anyway (`continual_slam.evaluation.frame_diagnostics` writes them).
+    anyway (`continual_slam.evaluation.frame_diagnostics` writes them). With a `depth_scorer`
+    the odometry learner's depth of each adapted triplet's target is scored as it is predicted
+    (a learner that does not adapt predicts it once, without gradients, for the score alone).
 
     In-scene checkpoints: with checkpoint_every_frames = K > 0, `on_checkpoint(module)` is called
     after every K-th incoming frame; `scene_checkpoint()` is what the rest of the scene depends on
@@ -145,6 +152,7 @@ class OnlineAdaptationModule(L.LightningModule):
         on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
         resume: dict | None = None,
         fast_path: FastPathOptions | None = None,
+        depth_scorer: DepthScorer | None = None,
     ) -> None:
         super().__init__()
         options = AdaptationOptions() if options is None else options
@@ -180,6 +188,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.input_guard = InputGuard(options.max_speed_mps)
         self.noise_generator = torch.Generator().manual_seed(seed)
         self.stream_step_offset = stream_step_offset
+        self.depth_scorer = depth_scorer
         fast_path = FastPathOptions.from_adaptation(options) if fast_path is None else fast_path
         self.fast_path = fast_path
         self.feature_cache = FrozenFeatureCache(loss, fast_path) if fast_path.caches else None
@@ -324,11 +333,27 @@ class OnlineAdaptationModule(L.LightningModule):
         update = self._update_learners(online, frames, lightning_hooks=True)
         self.strategy.run_after_frame(online)
         update.fill(record)
+        self._score_depth(record, update.depth or self._predict_depth(online, frames))
         self.last_depth = update.depth or self.last_depth
         T_prev_cur = update.T_prev_cur
         if T_prev_cur is None:  # the odometry learner did not adapt (or its last pass faulted)
             T_prev_cur = self._predict_pose(online.target, online.later)
         return T_prev_cur, update.metrics
+
+    @torch.no_grad()
+    def _predict_depth(
+        self, online: Triplet, frames: FrameIndices
+    ) -> tuple[int, torch.Tensor] | None:
+        """The odometry learner's depth of the triplet's target (frame t-1), only for scoring a
+        learner that did not adapt (None without a depth_scorer)."""
+        if self.depth_scorer is None:
+            return None
+        depth = self.strategy.odometry_learner().depth_net(online.target).depth
+        return int(frames[1]), depth[0, 0].cpu()
+
+    def _score_depth(self, record: FrameRecord, depth: tuple[int, torch.Tensor] | None) -> None:
+        if self.depth_scorer is not None and depth is not None:
+            record.depth_score = self.depth_scorer(*depth)
 
     def _update_learners(
         self, online: Triplet, frames: FrameIndices, lightning_hooks: bool
@@ -454,6 +479,7 @@ class OnlineAdaptationModule(L.LightningModule):
         while self._worker_updates:
             step, record, update = self._worker_updates.popleft()
             update.fill(record)
+            self._score_depth(record, update.depth)
             self.last_depth = update.depth or self.last_depth
             metrics = {**update.metrics, **_learning_metrics(record)}
             for logger in self.loggers:
@@ -571,6 +597,9 @@ def _learning_metrics(record: FrameRecord) -> dict[str, float]:
         metrics[f"adapt/{name}/loss_last_cycle"] = losses.last
     if record.median_depth_m is not None:
         metrics["adapt/median_depth_m"] = record.median_depth_m
+    if record.depth_score is not None:
+        metrics["adapt/depth_abs_rel"] = record.depth_score.metric["abs_rel"]
+        metrics["adapt/depth_abs_rel_median_scaled"] = record.depth_score.median_scaled["abs_rel"]
     return metrics
 
 

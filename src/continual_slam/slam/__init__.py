@@ -1,6 +1,6 @@
 """SLAM backends: odometry chaining, and the gtsam pose graph with loop closure and a dense map."""
 
-from continual_slam.slam.base import SlamBackend
+from continual_slam.slam.base import SceneGroundTruth, SlamBackend
 from continual_slam.slam.dense_map import DenseMap
 from continual_slam.slam.gtsam_backend import GtsamBackend
 from continual_slam.slam.loop_detector import LoopDetector, LoopNet
@@ -16,5 +16,6 @@ __all__ = [
     "OdometryBackend",
     "PhotometricVerifier",
     "PoseGraph",
+    "SceneGroundTruth",
     "SlamBackend",
 ]

@@ -3,14 +3,30 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
+from torch import Tensor, nn
 
 from continual_slam.data.types import Frame
+
+
+@dataclass
+class SceneGroundTruth:
+    """What is known of a scene's true geometry, for scoring a backend's outputs.
+
+    T_world_cam: (N, 4, 4) camera-to-world ground-truth poses indexed by the scene's frame index
+    (any world frame: a backend relates them to its first used frame), or None.
+    depth_m: the ground-truth z-depth (1, H, W) in metres of a scene frame index, at the size of
+    the frames' images (inf: sky, NaN: no measurement), None for a frame without it; or None
+    when the scene has no ground-truth depth. A callable, so frames are read only when needed.
+    """
+
+    T_world_cam: np.ndarray | None = None
+    depth_m: Callable[[int], Tensor | None] | None = None
 
 
 class SlamBackend(ABC):
@@ -23,8 +39,9 @@ class SlamBackend(ABC):
        the call);
     2. ``add_frame(frame, T_prev_cur)`` per used frame;
     3. ``trajectory()`` (optimised) and ``odometry_trajectory()`` (chained odometry) at any time;
-    4. at scene end ``summary()`` (counts for metrics.json) and ``write_outputs(folder)``
-       (backend-specific files in the scene's output folder, returns metrics for metrics.json).
+    4. at scene end ``summary()`` (counts for metrics.json) and ``write_outputs(folder,
+       ground_truth)`` (backend-specific files in the scene's output folder, returns metrics
+       for metrics.json).
 
     An in-scene checkpoint takes ``state_dict()`` between two frames; resuming runs ``reset()``,
     ``set_networks(...)``, ``load_state_dict(state)`` and goes on with the next frame, and then
@@ -68,9 +85,10 @@ class SlamBackend(ABC):
     def summary(self) -> dict:
         return {}
 
-    def write_outputs(self, folder: Path) -> dict:
+    def write_outputs(self, folder: Path, ground_truth: SceneGroundTruth | None = None) -> dict:
         """Write backend-specific files of the finished scene into ``folder`` (which exists);
-        returns metrics for metrics.json."""
+        returns metrics for metrics.json. ``ground_truth``, where the scene has any, lets a
+        backend score what it built (e.g. its map) against the world; None skips the scoring."""
         return {}
 
 

@@ -3,11 +3,14 @@
 Each keyframe's points are kept in its own camera frame, so the map follows the pose graph when
 it is re-optimised; they are placed in the world only on export. Memory stays bounded: a
 keyframe's cloud is voxel-downsampled when it arrives, and when all clouds together exceed
-``max_points`` every cloud is thinned to every second point.
+``max_points`` every cloud is thinned to every second point. The reference a map is scored
+against (ground-truth depth along ground-truth poses) takes the same path: ``reference_points``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +49,21 @@ def voxel_downsample(
         mean(points.astype(np.float64)).astype(np.float32),
         np.round(mean(colours.astype(np.float64))).astype(np.uint8),
     )
+
+
+@dataclass
+class GroundTruthView:
+    """One keyframe as the world really is, for the map's reference cloud.
+
+    image: (3, H, W) in [0, 1] (the keyframe's, for colours); depth_m: (1, H, W) ground-truth
+    z-depth in metres (inf: sky, NaN: no measurement); K: (3, 3) intrinsics at that size;
+    T_world_cam: (4, 4) ground-truth pose in the map's world frame.
+    """
+
+    image: Tensor
+    depth_m: Tensor
+    K: Tensor
+    T_world_cam: np.ndarray
 
 
 class DenseMap:
@@ -90,17 +108,27 @@ class DenseMap:
         return key % self.keyframe_every == 0
 
     @torch.no_grad()
-    def add_keyframe(self, key: int, image: Tensor, depth: Tensor, K: Tensor) -> None:
-        """image: (3, H, W) in [0, 1]; depth: (1, H, W) z-depth in metres; K: (3, 3)."""
+    def camera_cloud(
+        self, image: Tensor, depth: Tensor, K: Tensor
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One view's voxelised cloud in its camera frame, as a keyframe enters the map: pixels
+        with finite depth in [min_depth_m, max_depth_m], back-projected and voxel-downsampled.
+
+        image: (3, H, W) in [0, 1]; depth: (1, H, W) z-depth in metres; K: (3, 3); returns
+        (P, 3) float32 metres and (P, 3) uint8 colours.
+        """
         depth = depth.detach().float().cpu()
         points = backproject(depth[None], torch.linalg.inv(K.detach().float().cpu())[None])[0]
         colours = (image.detach().float().cpu().clamp(0, 1) * 255).round().to(torch.uint8)
         z = depth[0]
         keep = torch.isfinite(z) & (z >= self.min_depth_m) & (z <= self.max_depth_m)
-        points_cam, colours = voxel_downsample(
+        return voxel_downsample(
             points[keep].numpy(), colours.permute(1, 2, 0)[keep].numpy(), self.voxel_size_m
         )
-        self._clouds[key] = (points_cam, colours)
+
+    def add_keyframe(self, key: int, image: Tensor, depth: Tensor, K: Tensor) -> None:
+        """image: (3, H, W) in [0, 1]; depth: (1, H, W) z-depth in metres; K: (3, 3)."""
+        self._clouds[key] = self.camera_cloud(image, depth, K)
         while self.num_points > self.max_points:  # copies: views keep the unthinned arrays
             self._clouds = {k: (p[::2].copy(), c[::2].copy()) for k, (p, c) in self._clouds.items()}
 
@@ -133,13 +161,34 @@ class DenseMap:
             for key, points, colours in state["clouds"]
         }
 
-    def world_points(self, T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """All keyframes' points in the world along T_world_cam (N, 4, 4), indexed by key,
-        voxel-downsampled once more: (P, 3) float32 metres and (P, 3) uint8 colours."""
-        if not self._clouds:
+    def world_points(
+        self, T_world_cam: np.ndarray, keys: Iterable[int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """All keyframes' points (or those of ``keys``) in the world along T_world_cam
+        (N, 4, 4), indexed by key, voxel-downsampled once more: (P, 3) float32 metres and
+        (P, 3) uint8 colours."""
+        clouds = self._clouds if keys is None else {key: self._clouds[key] for key in keys}
+        return self._placed(clouds, T_world_cam)
+
+    def reference_points(
+        self, views: Mapping[int, GroundTruthView]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The cloud the map would be with exact depth and poses: each key's ground-truth view
+        goes through the map's own path (camera_cloud, then world_points' placement and final
+        downsampling), so map and reference differ only by what the estimates got wrong. Not
+        thinned by max_points: the reference is the whole truth. Returns (Q, 3) float32 metres
+        and (Q, 3) uint8 colours."""
+        clouds = {key: self.camera_cloud(v.image, v.depth_m, v.K) for key, v in views.items()}
+        return self._placed(clouds, {key: v.T_world_cam for key, v in views.items()})
+
+    def _placed(
+        self, clouds: Mapping[int, tuple[np.ndarray, np.ndarray]], T_world_cam
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame clouds placed along T_world_cam[key] (4, 4) and voxel-downsampled."""
+        if not clouds:
             return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
         placed, colours = [], []
-        for key, (points_cam, rgb) in sorted(self._clouds.items()):
+        for key, (points_cam, rgb) in sorted(clouds.items()):
             T = np.asarray(T_world_cam[key], np.float64)
             placed.append(points_cam @ T[:3, :3].T + T[:3, 3])
             colours.append(rgb)
@@ -205,24 +254,99 @@ def plot_map_top_down(
 ) -> None:
     """Bird's-eye PNG (x right, z forward, as the trajectory plot) of the coloured map with the
     trajectory on top; higher points are drawn over lower ones (y points down)."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(7, 7))
+    _draw_top_down(axes, points, colours / 255.0, T_world_cam, "trajectory", title, max_points)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def plot_map_against_reference(
+    path: Path,
+    points: np.ndarray,
+    distances_m: np.ndarray,
+    T_world_cam: np.ndarray,
+    reference_points: np.ndarray,
+    reference_colours: np.ndarray,
+    gt_T_world_cam: np.ndarray,
+    title: str,
+    max_distance_m: float = 1.0,
+    max_points: int = 200_000,
+) -> None:
+    """Two bird's-eye panels on shared axes (x right, z forward): left the map, each point
+    coloured by its distance to the reference (distances_m (P,), clipped at max_distance_m),
+    with the estimated trajectory; right the reference (Q, 3) in its own colours (Q, 3) uint8
+    with the ground-truth trajectory (N, 4, 4), both in the estimate's world frame. Where the
+    map is wrong shows as colour on the left and as a shape that differs from the right."""
+    plt = _pyplot()
+    figure, (left, right) = plt.subplots(1, 2, figsize=(14, 6.5), sharex=True, sharey=True)
+    scatter = _draw_top_down(
+        left,
+        points,
+        np.asarray(distances_m, np.float64),
+        T_world_cam,
+        "estimated trajectory",
+        f"{title}: map",
+        max_points,
+        adjustable="box",
+        cmap="viridis",
+        vmin=0.0,
+        vmax=max_distance_m,
+    )
+    # inset beside the panel, not taken from it: both panels keep the same size
+    colour_bar = figure.colorbar(scatter, cax=left.inset_axes((1.03, 0.0, 0.03, 1.0)), extend="max")
+    colour_bar.set_label("distance to reference [m]")
+    _draw_top_down(
+        right,
+        reference_points,
+        reference_colours / 255.0,
+        gt_T_world_cam,
+        "ground-truth trajectory",
+        f"{title}: reference (ground-truth depth and poses)",
+        max_points,
+        adjustable="box",
+    )
+    right.set_ylabel("")  # shared with the left panel, and it would crowd the colour bar
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _draw_top_down(
+    axes,
+    points: np.ndarray,
+    values: np.ndarray,
+    T_world_cam: np.ndarray,
+    label: str,
+    title: str,
+    max_points: int,
+    adjustable: str = "datalim",
+    **scatter,
+):
+    """Points (P, 3) seen from above with values (P,) or colours (P, 3) in [0, 1], at most
+    max_points of them, higher ones over lower ones (y points down), and the trajectory's
+    camera centres on top, at equal scale (axes sharing both limits need adjustable "box");
+    returns the scatter (for a colour bar)."""
     stride = max(1, int(np.ceil(len(points) / max_points)))
-    points, colours = points[::stride], colours[::stride]
+    points, values = points[::stride], values[::stride]
     order = np.argsort(-points[:, 1], kind="stable")
-    figure, axes = plt.subplots(figsize=(7, 7))
-    axes.scatter(
-        points[order, 0], points[order, 2], c=colours[order] / 255.0, s=2.0, marker=".", lw=0
+    artist = axes.scatter(
+        points[order, 0], points[order, 2], c=values[order], s=2.0, marker=".", lw=0, **scatter
     )
-    axes.plot(T_world_cam[:, 0, 3], T_world_cam[:, 2, 3], "r-", lw=1, label="trajectory")
+    axes.plot(T_world_cam[:, 0, 3], T_world_cam[:, 2, 3], "r-", lw=1, label=label)
     axes.set_xlabel("x [m]")
     axes.set_ylabel("z [m]")
     axes.set_title(title)
-    axes.axis("equal")
+    axes.set_aspect("equal", adjustable=adjustable)
     axes.legend(loc="best")
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    return artist

@@ -5,7 +5,8 @@ the scene's earlier ones, and a proposed loop gets its transform from the PoseNe
 photometrically with the DepthNet's depth, and enters the graph as a robust edge, after which the
 graph is optimised. Every ``keyframe_every``-th frame's depth goes into the dense map. Whenever
 a frame's depth is computed (keyframes, candidates) its odometry step is warped too, and that
-error feeds the scene's reference for the verifier's relative threshold.
+error feeds the scene's reference for the verifier's relative threshold. Given the scene's
+ground truth at the end, the map is scored against the world's exact geometry.
 """
 
 from __future__ import annotations
@@ -24,11 +25,26 @@ from torch import Tensor, nn
 
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.data.types import Frame
+from continual_slam.evaluation.alignment import umeyama
+from continual_slam.evaluation.loop_metrics import loop_detection_quality
+from continual_slam.evaluation.map_metrics import map_quality, nearest_distances_m
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.geometry import invert_transform
 from continual_slam.registry import SLAM_BACKENDS
-from continual_slam.slam.base import SlamBackend, check_state, poses_from_state, poses_state
-from continual_slam.slam.dense_map import DenseMap, plot_map_top_down, ply_bytes
+from continual_slam.slam.base import (
+    SceneGroundTruth,
+    SlamBackend,
+    check_state,
+    poses_from_state,
+    poses_state,
+)
+from continual_slam.slam.dense_map import (
+    DenseMap,
+    GroundTruthView,
+    plot_map_against_reference,
+    plot_map_top_down,
+    ply_bytes,
+)
 from continual_slam.slam.loop_detector import (
     Descriptor,
     LoopCandidate,
@@ -119,7 +135,8 @@ class GtsamBackend(SlamBackend):
     pooled features (logged); descriptor: replaces both (any (B, 3, H, W) -> (B, D) callable);
     ply_binary: binary (compact) or ASCII map.ply.
 
-    Holds every used frame's image as uint8 (3 H W bytes each) for loop transforms.
+    Holds every used frame's image as uint8 (3 H W bytes each) for loop transforms, and its
+    intrinsics (for the map's ground-truth reference).
     """
 
     def __init__(
@@ -153,6 +170,7 @@ class GtsamBackend(SlamBackend):
         self._indices: list[int] = []
         self._odometry: list[np.ndarray] = []
         self._images: list[Tensor] = []
+        self._intrinsics: list[Tensor] = []  # (3, 3) float32 per used frame
         self.loops: list[LoopRecord] = []
 
     def set_networks(self, depth_net: nn.Module, pose_net: nn.Module) -> None:
@@ -186,6 +204,7 @@ class GtsamBackend(SlamBackend):
         key = len(self.graph) - 1
         self._indices.append(frame.index)
         self._images.append((frame.image.detach().cpu().clamp(0, 1) * 255).round().to(torch.uint8))
+        self._intrinsics.append(frame.K.detach().cpu().float().clone())
 
         device = _device(self._depth_net)
         image = frame.image.detach()[None].float().to(device)
@@ -270,15 +289,17 @@ class GtsamBackend(SlamBackend):
 
     def state_dict(self) -> dict:
         """The scene so far: frame indices, chained odometry (N, 4, 4) float64, the kept images
-        (3, H, W) uint8, the loop records (asdict) and the graph's, detector's, map's and
-        odometry-error reference's states.
+        (3, H, W) uint8 and intrinsics (N, 3, 3) float32, the loop records (asdict) and the
+        graph's, detector's, map's and odometry-error reference's states.
         The images make it about 3 H W bytes per used frame."""
         _, odometry = self.odometry_trajectory()
+        intrinsics = torch.stack(self._intrinsics) if self._intrinsics else torch.zeros(0, 3, 3)
         return {
             "type": type(self).__name__,
             "indices": list(self._indices),
             "odometry": poses_state(odometry),
             "images": list(self._images),
+            "intrinsics": intrinsics,
             "loops": [asdict(record) for record in self.loops],
             "graph": self.graph.state_dict(),
             "detector": self.detector.state_dict(),
@@ -294,6 +315,7 @@ class GtsamBackend(SlamBackend):
                 "indices",
                 "odometry",
                 "images",
+                "intrinsics",
                 "loops",
                 "graph",
                 "detector",
@@ -311,6 +333,7 @@ class GtsamBackend(SlamBackend):
             "indices": len(state["indices"]),
             "odometry": len(odometry),
             "images": len(state["images"]),
+            "intrinsics": len(state["intrinsics"]),
             "graph": len(graph),
             "detector": len(self.detector),
         }
@@ -320,6 +343,9 @@ class GtsamBackend(SlamBackend):
         self._indices = [int(index) for index in state["indices"]]
         self._odometry = odometry
         self._images = list(state["images"])
+        self._intrinsics = [
+            torch.as_tensor(K, dtype=torch.float32).clone() for K in state["intrinsics"]
+        ]
         self.loops = [_loop_record(record) for record in state["loops"]]
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
@@ -338,9 +364,20 @@ class GtsamBackend(SlamBackend):
             "loops_rejected_by_reason": dict(sorted(rejected.items())),
         }
 
-    def write_outputs(self, folder: Path) -> dict:
+    def write_outputs(self, folder: Path, ground_truth: SceneGroundTruth | None = None) -> dict:
         """loops.json, trajectory_odometry.txt, map.ply and map.png; returns summary() and
-        map_points."""
+        map_points.
+
+        With ground-truth poses and depth, also map_reference.ply (the keyframes' true depth
+        along their true poses, voxelised like the map), map.png comparing map and reference,
+        and the map's scores against it (:func:`map_quality`'s keys): ``map_*`` as built,
+        ``map_aligned_*`` after the rigid (Umeyama) fit of the trajectory to the ground truth,
+        ``map_odometry_*`` along the odometry without loop closure (what the loops bought).
+        With ground-truth poses, the loops' precision and recall against the true revisits
+        (`continual_slam.evaluation.loop_metrics`).
+        Only keyframes with ground-truth depth are scored; ``map_keyframes_scored`` says how
+        many, ``map_points`` stays the count of map.ply.
+        """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         _, T_world_cam = self.trajectory()
@@ -362,5 +399,101 @@ class GtsamBackend(SlamBackend):
         )
         points, colours = self.dense_map.world_points(T_world_cam)
         atomic_write_bytes(folder / "map.ply", ply_bytes(points, colours, self.ply_binary))
-        plot_map_top_down(folder / "map.png", points, colours, T_world_cam, folder.name)
-        return {**summary, "map_points": len(points)}
+        metrics = {**summary, "map_points": len(points)}
+        if ground_truth is not None and ground_truth.T_world_cam is not None:
+            metrics.update(self._loop_quality(ground_truth.T_world_cam))
+        views = self._ground_truth_views(ground_truth)
+        if views is None:
+            plot_map_top_down(folder / "map.png", points, colours, T_world_cam, folder.name)
+            return metrics
+        scored = self._score_map(folder, views, ground_truth.T_world_cam)
+        return {**metrics, **scored, "map_points": len(points)}
+
+    def _loop_quality(self, gt_T_world_cam: np.ndarray) -> dict:
+        """The loops against the ground truth's revisits (`loop_detection_quality`)."""
+        pairs = [(r.key_earlier, r.key_later, r.accepted) for r in self.loops]
+        gt = np.asarray(gt_T_world_cam, np.float64)[self._indices]
+        return loop_detection_quality(pairs, gt, self.detector.exclude_recent)
+
+    def _ground_truth_views(
+        self, ground_truth: SceneGroundTruth | None
+    ) -> dict[int, GroundTruthView] | None:
+        """The map's keyframes as ground truth has them, posed relative to the scene's first
+        used frame (the estimate's world); None (logged) when there is nothing to score with."""
+        if ground_truth is None or ground_truth.T_world_cam is None or ground_truth.depth_m is None:
+            return None
+        keys = self.dense_map.keys
+        gt = np.asarray(ground_truth.T_world_cam, np.float64)
+        if not keys:
+            log.info("no map metrics: the map has no keyframes")
+            return None
+        if gt.ndim != 3 or gt.shape[1:] != (4, 4) or len(gt) <= max(self._indices):
+            raise ValueError(
+                f"ground-truth poses {gt.shape} must be (N, 4, 4) over the scene's frames, "
+                f"up to frame {max(self._indices)}"
+            )
+        T_first_world = np.linalg.inv(gt[self._indices[0]])
+        views = {}
+        for key in keys:
+            index = self._indices[key]
+            depth = ground_truth.depth_m(index)
+            if depth is None:
+                continue
+            image = self._images[key].float() / 255.0
+            if tuple(depth.shape) != (1, *image.shape[1:]):
+                raise ValueError(
+                    f"ground-truth depth of frame {index} is {tuple(depth.shape)}, expected "
+                    f"(1, {image.shape[1]}, {image.shape[2]}) (the frame's image size)"
+                )
+            views[key] = GroundTruthView(
+                image, depth, self._intrinsics[key], T_first_world @ gt[index]
+            )
+        if not views:
+            log.info("no map metrics: none of the %d keyframes has ground-truth depth", len(keys))
+            return None
+        if len(views) < len(keys):
+            log.info(
+                "map metrics over %d of %d keyframes (the others have no ground-truth depth)",
+                len(views),
+                len(keys),
+            )
+        return views
+
+    def _score_map(
+        self, folder: Path, views: dict[int, GroundTruthView], gt_T_world_cam: np.ndarray
+    ) -> dict:
+        """map_reference.ply, map.png against the reference, and the map_* metrics."""
+        indices, T_world_cam = self.trajectory()
+        _, T_world_cam_odometry = self.odometry_trajectory()
+        gt = np.asarray(gt_T_world_cam, np.float64)
+        gt = np.linalg.inv(gt[indices[0]]) @ gt[indices]
+        keys = sorted(views)
+        reference, reference_colours = self.dense_map.reference_points(views)
+        atomic_write_bytes(
+            folder / "map_reference.ply", ply_bytes(reference, reference_colours, self.ply_binary)
+        )
+        points, _ = self.dense_map.world_points(T_world_cam, keys)
+        metrics = {"map_keyframes_scored": len(keys)}
+        quality = map_quality(points, reference)
+        metrics.update({f"map_{name}": value for name, value in quality.items()})
+        try:
+            R, t, _ = umeyama(T_world_cam[:, :3, 3], gt[:, :3, 3], with_scale=False)
+            aligned = map_quality(points @ R.T + t, reference)
+        except ValueError as error:  # a straight drive leaves the roll about it undetermined
+            log.info("no aligned map metrics: %s", error)
+            aligned = dict.fromkeys(quality)
+        metrics.update({f"map_aligned_{name}": value for name, value in aligned.items()})
+        odometry_points, _ = self.dense_map.world_points(T_world_cam_odometry, keys)
+        odometry = map_quality(odometry_points, reference)
+        metrics.update({f"map_odometry_{name}": value for name, value in odometry.items()})
+        plot_map_against_reference(
+            folder / "map.png",
+            points,
+            nearest_distances_m(points, reference),
+            T_world_cam,
+            reference,
+            reference_colours,
+            gt,
+            folder.name,
+        )
+        return metrics
