@@ -104,3 +104,26 @@ def test_a_slam_run_adds_the_odometry_ate_and_the_loop_counts():
     assert table.columns[-3:] == ["ATE odometry only (m)", "Loops accepted", "Loops rejected"]
     assert "| 5.00 | 3 | 1 |" in table.to_markdown()
     assert "Loops accepted" not in run_summary_table([{"scene": "x", "ate_m": 1.0}]).columns
+
+
+def test_depth_and_map_quality_columns_appear_where_a_scene_has_them():
+    from continual_slam.evaluation.run_summary import run_summary_table
+
+    row = {"scene": "00_loop", "ate_m": 2.0, "depth_abs_rel": 0.125, "map_fscore_50cm": 0.5}
+    row |= {"depth_median_scaled_abs_rel": 0.1, "map_odometry_fscore_50cm": 0.25}
+    row |= {"map_accuracy_mean_m": 0.3}
+    table = run_summary_table([row])
+    assert table.columns[-5:] == [
+        "Depth abs rel",
+        "Depth abs rel, median-scaled",
+        "Map F@0.5 m",
+        "Map F@0.5 m, odometry only",
+        "Map accuracy (m)",
+    ]
+    assert "| 0.125 | 0.100 | 0.50 | 0.25 | 0.30 |" in table.to_markdown()
+    printed = format_summary_table([row]).splitlines()
+    assert printed[0].rstrip().endswith("abs rel F@0.5m") and printed[2].split()[-2:] == [
+        "0.125",
+        "0.50",
+    ]
+    assert "abs rel" not in format_summary_table([{"scene": "x", "ate_m": 1.0}])

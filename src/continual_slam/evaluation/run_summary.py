@@ -26,21 +26,34 @@ TABLE_COLUMNS = (
     ("used", "frames_used", "5d"),
     ("s/frame", "seconds_per_frame", "7.3f"),
 )
+#: columns shown when some scene has them: depth against ground-truth depth, the map against
+#: the world's geometry (slam=gtsam)
+OPTIONAL_COLUMNS = (
+    ("abs rel", "depth_abs_rel", "7.3f"),
+    ("F@0.5m", "map_fscore_50cm", "6.2f"),
+)
+
+
+def _columns(scenes: list[dict]) -> list[tuple[str, str, str]]:
+    present = [c for c in OPTIONAL_COLUMNS if any(row.get(c[1]) is not None for row in scenes)]
+    return [*TABLE_COLUMNS, *present]
 
 
 def format_summary_table(scenes: list[dict]) -> str:
     """A plain-text table, one row per scene: ground-truth path length and heading change, the
     estimate's path length over the truth's, ATE (m and % of the path), KITTI t_err / r_err
-    ('-' where a scene is shorter than 100 m or has no ground truth), frames used, s/frame."""
+    ('-' where a scene is shorter than 100 m or has no ground truth), frames used, s/frame, and
+    where a scene has them the depth's abs rel and the map's F-score at 0.5 m."""
     width = max([len("scene"), *(len(str(row["scene"])) for row in scenes)])
+    columns = _columns(scenes)
 
     def cell(value, fmt: str) -> str:
         return f"{'-':>{_width(fmt)}}" if value is None else format(value, fmt)
 
-    header = " ".join([f"{'scene':<{width}}"] + [f"{h:>{_width(f)}}" for h, _, f in TABLE_COLUMNS])
+    header = " ".join([f"{'scene':<{width}}"] + [f"{h:>{_width(f)}}" for h, _, f in columns])
     rows = [header, "-" * len(header)]
     for row in scenes:
-        cells = [cell(row.get(key), fmt) for _, key, fmt in TABLE_COLUMNS]
+        cells = [cell(row.get(key), fmt) for _, key, fmt in columns]
         rows.append(" ".join([f"{row['scene']:<{width}}", *cells]))
     return "\n".join(rows)
 
@@ -72,15 +85,29 @@ def run_summary_table(scenes: list[dict]) -> Table:
         9: ".3f",
     }
     rows = [[row["scene"], *(row.get(key) for key in keys)] for row in scenes]
+    extra: list[tuple[str, str, str]] = []
+    if any(row.get("depth_abs_rel") is not None for row in scenes):
+        extra += [
+            ("Depth abs rel", "depth_abs_rel", ".3f"),
+            ("Depth abs rel, median-scaled", "depth_median_scaled_abs_rel", ".3f"),
+        ]
     if any("loops_accepted" in row for row in scenes):  # slam=gtsam: before and after the loops
-        columns += ["ATE odometry only (m)", "Loops accepted", "Loops rejected"]
-        formats.update({10: ".2f", 11: "d", 12: "d"})
+        extra += [
+            ("ATE odometry only (m)", "ate_m_odometry", ".2f"),
+            ("Loops accepted", "loops_accepted", "d"),
+            ("Loops rejected", "loops_rejected", "d"),
+        ]
+    if any(row.get("map_fscore_50cm") is not None for row in scenes):
+        extra += [
+            ("Map F@0.5 m", "map_fscore_50cm", ".2f"),
+            ("Map F@0.5 m, odometry only", "map_odometry_fscore_50cm", ".2f"),
+            ("Map accuracy (m)", "map_accuracy_mean_m", ".2f"),
+        ]
+    for header, key, fmt in extra:
+        formats[len(columns)] = fmt
+        columns.append(header)
         for cells, row in zip(rows, scenes, strict=True):
-            cells += [
-                row.get("ate_m_odometry"),
-                row.get("loops_accepted"),
-                row.get("loops_rejected"),
-            ]
+            cells.append(row.get(key))
     return Table(
         title="Per-scene errors",
         columns=columns,
@@ -94,16 +121,18 @@ def run_summary_table(scenes: list[dict]) -> Table:
 
 
 def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
-    """summary.png: every scene's top-down trajectory (estimate against ground truth, x right,
-    z forward) in one row of panels, and below them the ATE per scene as a percentage of its
-    path length beside the estimate's path length over the truth's."""
+    """summary.png: every scene's top-down trajectory (estimate, the odometry alone where a
+    pose graph closed loops, and the ground truth; x right, z forward) in one row of panels;
+    below them the ATE per scene as a percentage of its path length beside the estimate's path
+    length over the truth's, and, where the scenes have them, the depth's abs rel and the map's
+    F-score at 0.5 m."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     count = max(len(scenes), 1)
-    figure = plt.figure(figsize=(3.2 * count, 6.4))
+    figure = plt.figure(figsize=(max(3.2 * count, 6.4), 6.4))
     grid = figure.add_gridspec(2, count, height_ratios=[3, 2])
     for column, row in enumerate(scenes):
         axes = figure.add_subplot(grid[0, column])
@@ -113,6 +142,10 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
         if gt_path.exists():
             gt = read_kitti_poses(gt_path)
             axes.plot(gt[:, 0, 3], gt[:, 2, 3], "k--", lw=1, label="ground truth")
+        odometry_path = folder / "trajectory_odometry.txt"
+        if odometry_path.exists():
+            odometry = read_kitti_poses(odometry_path)
+            axes.plot(odometry[:, 0, 3], odometry[:, 2, 3], "C1:", lw=1.2, label="odometry only")
         axes.plot(pred[:, 0, 3], pred[:, 2, 3], "C0-", lw=1.5, label="estimate")
         axes.plot(pred[:1, 0, 3], pred[:1, 2, 3], "go", ms=4)
         axes.set_title(row["scene"], fontsize=8)
@@ -121,19 +154,38 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
         if column == 0:
             axes.set_ylabel("z [m]")
             axes.legend(loc="best", fontsize=7)
-    axes = figure.add_subplot(grid[1, :])
+    quality = [
+        (key, label)
+        for key, label in (
+            ("depth_abs_rel", "depth abs rel"),
+            ("map_fscore_50cm", "map F-score at 0.5 m"),
+        )
+        if any(row.get(key) is not None for row in scenes)
+    ]
+    bottom = grid[1, :].subgridspec(1, 2 if quality else 1, wspace=0.5)
+    axes = figure.add_subplot(bottom[0])
     positions = np.arange(len(scenes))
     ate = [_number(row.get("ate_percent_of_path")) for row in scenes]
     ratio = [_number(row.get("path_length_ratio")) for row in scenes]
     axes.bar(positions - 0.2, ate, width=0.4, color="C3", label="ATE [% of path]")
     axes.set_ylabel("ATE [% of path]")
-    axes.set_xticks(positions, [row["scene"] for row in scenes], fontsize=8)
+    labels = [row["scene"] for row in scenes]
+    axes.set_xticks(positions, labels, fontsize=7, rotation=12, ha="right")
     ratio_axes = axes.twinx()
     ratio_axes.bar(positions + 0.2, ratio, width=0.4, color="C0", label="length ratio")
     ratio_axes.axhline(1.0, color="C0", lw=0.8, ls=":")
     ratio_axes.set_ylabel("estimate / ground-truth path length")
     handles = [*axes.get_legend_handles_labels()[0], *ratio_axes.get_legend_handles_labels()[0]]
     axes.legend(handles=handles, loc="upper left", fontsize=8)
+    if quality:
+        axes = figure.add_subplot(bottom[1])
+        width = 0.8 / len(quality)
+        for k, (key, label) in enumerate(quality):
+            values = [_number(row.get(key)) for row in scenes]
+            axes.bar(positions + (k - (len(quality) - 1) / 2) * width, values, width, label=label)
+        axes.set_xticks(positions, labels, fontsize=7, rotation=12, ha="right")
+        axes.set_ylim(0, max(1.0, *(_number(row.get(key)) for key, _ in quality for row in scenes)))
+        axes.legend(loc="upper left", fontsize=8)
     figure.tight_layout()
     figure.savefig(path, dpi=100)
     plt.close(figure)
