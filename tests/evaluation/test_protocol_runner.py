@@ -10,6 +10,7 @@ from unittest import mock
 
 import numpy as np
 import pytest
+import torch
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import WandbLogger
 from omegaconf import open_dict
@@ -18,6 +19,7 @@ from tests.testing.configs import compose_config
 from continual_slam.deploy import protocol as runner
 from continual_slam.deploy.protocol import run_protocol
 from continual_slam.evaluation.continual_metrics import continual_scores
+from continual_slam.evaluation.depth_forgetting import backward_transfer, forward_transfer
 from continual_slam.evaluation.kitti_metric import kitti_errors
 from continual_slam.evaluation.protocol.plan import (
     plan_runs,
@@ -28,7 +30,7 @@ from continual_slam.evaluation.protocol.replicates import replicates
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 
-# one pytest-xdist worker runs the whole module: its module fixture runs a protocol (2 min)
+# one pytest-xdist worker runs the whole module: its module fixture runs a protocol (1-2 min)
 pytestmark = pytest.mark.xdist_group("test_protocol_runner")
 
 TINY = [
@@ -46,6 +48,7 @@ TINY = [
 ]
 STRATEGIES = ["dual", "fixed"]
 LENGTHS_M = [1.0, 2.0]
+HELDOUT_ENVIRONMENTS = ["pre", "A", "B"]
 
 
 def _config(tmp_path: Path):
@@ -53,6 +56,11 @@ def _config(tmp_path: Path):
     with open_dict(cfg):
         toy = dict(cfg.dataset)
         cfg.stream.pretraining_scenes = [{**toy, "num_frames": 6, "environment": "pre"}]
+        # depth forgetting: three frames of another instance of each environment
+        cfg.stream.heldout_scenes = [
+            {**toy, "num_frames": 3, "environment": environment, "seed": 900 + i}
+            for i, environment in enumerate(HELDOUT_ENVIRONMENTS)
+        ]
         cfg.pretraining.min_distance_m = 0.0
         cfg.protocol = {
             "pretraining": "c",
@@ -87,8 +95,16 @@ def protocol_run(tmp_path_factory):
         s: compose_config("train", [*TINY, f"strategy={s}"]).strategy for s in STRATEGIES
     }
     wandb = mock.create_autospec(WandbLogger, instance=True)
-    with mock.patch.object(runner, "build_loggers", return_value=[wandb]):
-        path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
+    # one intra-op thread, as the protocol runs (docs/protocol.md): at 32x64 a second one only
+    # waits, and with the other core busy (pytest -n 2) a DepthNet forward of three images took
+    # 1.4 s with two threads and 0.03 s with one
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with mock.patch.object(runner, "build_loggers", return_value=[wandb]):
+            path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
+    finally:
+        torch.set_num_threads(threads)
     folder = path.parent / "replicate_0" / "runs" / "dual_c1"
     seen = {
         name: load_run_state(folder / name / "state")[0]["seen_environments"]
@@ -196,6 +212,47 @@ def test_aq_and_rq_are_the_continual_scores_of_the_stored_errors(protocol_run):
     assert paired["reference_better"] == sum(d > f for d, f in zip(dual, fixed, strict=True))
 
 
+def test_depth_forgetting_of_the_longest_stream_is_assembled_from_its_chain_of_runs(protocol_run):
+    _, path, result, _, _ = protocol_run
+    section = result["depth_forgetting"]
+    assert section["stream"] == ["c", "a", "b", "a"]  # the longest stream, c -> a -> b -> a
+    assert section["rows"] == ["start", "a", "b", "a"]
+    assert section["environments"] == HELDOUT_ENVIRONMENTS and section["replicates"] == [0, 1]
+    assert list(section["strategies"]) == STRATEGIES
+    for strategy in STRATEGIES:
+        entry = section["strategies"][strategy]
+        for replicate in (0, 1):
+            folder = path.parent / f"replicate_{replicate}" / "runs" / f"{strategy}_c1"
+            assert entry["runs"][replicate] == [str(folder / "a"), str(folder / "a-b-a")]
+            assert entry["row_environments"][replicate] == [["pre"], ["A"], ["B"], ["A"]]
+            first, second = (
+                json.loads((folder / name / "summary.json").read_text())["depth_forgetting"]
+                for name in ("a", "a-b-a")
+            )
+            for learner, errors in entry["learners"].items():
+                own = [first, second]
+                matrix = np.array(errors["abs_rel"]["matrices"][replicate], dtype=float)
+                assert matrix.shape == (1 + 3, len(HELDOUT_ENVIRONMENTS))  # start + 3 scenes
+                parts = [np.array(s["learners"][learner]["abs_rel"]["matrix"]) for s in own]
+                # the continued run's start row scores the parent's final networks
+                np.testing.assert_allclose(parts[1][0], parts[0][-1], rtol=1e-4)
+                np.testing.assert_allclose(matrix, np.vstack([parts[0], parts[1][1:]]))
+                trained = entry["row_environments"][replicate]
+                for error in ("abs_rel", "a1"):
+                    values = np.array(errors[error]["matrices"][replicate], dtype=float)
+                    bwt = backward_transfer(values, HELDOUT_ENVIRONMENTS, trained)
+                    fwt = forward_transfer(values, HELDOUT_ENVIRONMENTS, trained)
+                    assert errors[error]["bwt"]["values"][replicate] == pytest.approx(bwt)
+                    assert errors[error]["fwt"]["values"][replicate] == pytest.approx(fwt)
+        assert entry["kept_learner"] == ("generalizer" if strategy == "dual" else "network")
+    dual = section["strategies"]["dual"]["learners"]["generalizer"]["abs_rel"]["bwt"]
+    assert dual["n"] == 2 and dual["mean"] == pytest.approx(np.mean(dual["values"]))
+    assert dual["std"] == pytest.approx(np.std(dual["values"], ddof=1))
+    # fixed never changes its networks: no transfer
+    fixed = section["strategies"]["fixed"]["learners"]["network"]["abs_rel"]
+    assert fixed["bwt"]["values"] == pytest.approx([0.0, 0.0], abs=1e-6)
+
+
 def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
     _, path, result, wandb, _ = protocol_run
     folder = path.parent
@@ -203,6 +260,9 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
         markdown = (folder / "tables" / f"{name}.md").read_text()
         assert "KITTI segment lengths used: 1, 2 m" in markdown
         assert (folder / "tables" / f"{name}.csv").is_file()
+    forgetting = (folder / "tables" / "depth_forgetting.md").read_text()
+    assert "| dual | generalizer |" in forgetting and "| fixed | network |" in forgetting
+    assert (folder / "tables" / "depth_forgetting.csv").is_file()
     aq = (folder / "tables" / "aq.md").read_text()
     assert aq.count("**") >= 2  # a best value is marked
     assert " ± " in aq and "AQ_trans 95 % CI" in aq and "2 runs (replicates)" in aq
@@ -235,6 +295,7 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
         "protocol/rq",
         "protocol/differences",
         "protocol/update_cycles",
+        "protocol/depth_forgetting",
     }
     assert logged["protocol/aq"]["columns"][:3] == ["Strategy", "AQ_trans", "AQ_trans 95 % CI"]
     assert logged["protocol/aq"]["data"][0][0] == "dual"

@@ -18,7 +18,7 @@ STRATEGIES = ["dual", "expert", "general", "fixed"]
 
 def check_protocol_run(run_dir: Path) -> dict:
     """The outputs of a finished protocol_smoke run (two replicates); returns its protocol.json."""
-    for name in ("errors", "aq", "rq", "differences", "update_cycles"):
+    for name in ("errors", "aq", "rq", "differences", "update_cycles", "depth_forgetting"):
         assert (run_dir / "tables" / f"{name}.md").is_file()
         assert (run_dir / "tables" / f"{name}.csv").is_file()
     for name in ("retention_trajectory", "retention_error"):
@@ -42,6 +42,12 @@ def check_protocol_run(run_dir: Path) -> dict:
             errors = {k: (v["t_err_percent"], v["r_err_deg_per_100m"]) for k, v in stored.items()}
             assert replicate["scores"][strategy] == continual_scores(errors, aq_streams, rq_pairs)
     assert protocol["summary"]["scores"]["dual"]["aq_trans"]["n"] == 2
+    # stream=paper's held-out scenes: the accuracy matrix of c -> k1 -> r1 -> k2 -> r2
+    forgetting = protocol["depth_forgetting"]
+    assert forgetting["rows"] == ["start", "k1", "r1", "k2", "r2"]
+    assert list(forgetting["strategies"]) == STRATEGIES
+    dual = forgetting["strategies"]["dual"]["learners"]["generalizer"]["abs_rel"]
+    assert [len(m) for m in dual["matrices"]] == [5, 5] and dual["bwt"]["n"] == 2
     assert protocol["git"]["commit"] and protocol["config"]["protocol"]["replicates"] == 2
     assert "| RQ | c -> k1 -> r1 | k2 |" in (run_dir / "tables" / "errors.md").read_text()
     assert list(run_dir.rglob("offline-run-*")), "results logged to an offline W&B run"

@@ -10,6 +10,7 @@ import pytest
 
 from continual_slam.cli.main import main
 from continual_slam.evaluation.protocol.render import default_markdown_files, render_files
+from continual_slam.evaluation.protocol.replicates import summary_record
 
 STRATEGIES = ["dual", "fixed"]
 STREAMS = [(["c", "a"], "AQ"), (["c", "b"], "AQ"), (["c", "a", "b", "a"], "RQ")]
@@ -62,6 +63,53 @@ def tiny_result(replicates: int = 2) -> dict:
         "table_rows": [[stream, used_for] for stream, used_for in STREAMS],
         "replicates": entries,
         "ablation": None,
+    }
+
+
+def _learner_forgetting(transfers: dict[str, tuple[list, list]], last: list[float]) -> dict:
+    """One learner's entry of protocol.json's depth_forgetting: per error (bwt, fwt) values of
+    two replicates; every environment's last row `last` in both."""
+    return {
+        error: {
+            "matrices": [[[0.1, 0.2, 0.3], last]] * 2,
+            "bwt": summary_record(bwt),
+            "fwt": summary_record(fwt),
+            "last_row": {e: summary_record([v, v]) for e, v in zip("cAB", last, strict=True)},
+        }
+        for error, (bwt, fwt) in transfers.items()
+    }
+
+
+def forgetting_section() -> dict:
+    """protocol.json's depth_forgetting of two replicates (evaluation.protocol.forgetting)."""
+    zeros = ([0.0, 0.0], [0.0, 0.0])
+    return {
+        "stream": ["c", "a", "b", "a"],
+        "rows": ["start", "a", "b", "a"],
+        "environments": ["c", "A", "B"],
+        "errors": ["abs_rel", "a1"],
+        "replicates": [0, 1],
+        "strategies": {
+            "dual": {
+                "kept_learner": "generalizer",
+                "learners": {
+                    "generalizer": _learner_forgetting(
+                        {
+                            "abs_rel": ([0.02, 0.04], [-0.01, -0.01]),
+                            "a1": ([-0.05, -0.03], [0.01, 0.03]),
+                        },
+                        [0.12, 0.15, 0.25],
+                    ),
+                    "expert": _learner_forgetting({"abs_rel": zeros, "a1": zeros}, [0.5, 0.5, 0.5]),
+                },
+            },
+            "fixed": {
+                "kept_learner": "network",
+                "learners": {
+                    "network": _learner_forgetting({"abs_rel": zeros, "a1": zeros}, [0.1, 0.2, 0.3])
+                },
+            },
+        },
     }
 
 
@@ -119,6 +167,34 @@ def test_one_replicate_prints_single_values_and_says_one_run(tmp_path):
     assert "±" not in text and "95 % CI" not in text
     assert "1 run: single values, no spread or confidence interval." in text
     assert "| AQ | c | a | **1.50** | **3.00** | _11.50_ | _23.00_ |" in text
+
+
+def test_the_depth_forgetting_block_renders_where_the_protocol_scored_held_out_depth(
+    tmp_path, capsys
+):
+    markdown = (
+        "<!-- results:tiny:depth_forgetting begin -->\n<!-- results:tiny:depth_forgetting end -->\n"
+    )
+    root = _repo(tmp_path, markdown, {**tiny_result(), "depth_forgetting": forgetting_section()})
+    assert main(["results", "render", "--root", str(root)]) == 0
+    text = (root / "README.md").read_text()
+    # dual's generalizer (the kept learner), BWT abs rel 0.02, 0.04: 0.03 ± 12.706 * 0.01
+    assert "| dual | generalizer | **0.030 ± 0.014** | [-0.097, 0.157] | 0.020, 0.040 |" in text
+    assert "| fixed | network | 0.000 ± 0.000 |" in text  # non-adapting: never ranked
+    assert text.splitlines()[1].endswith("| c abs rel | A abs rel | B abs rel |")
+    # the last row is ranked with fixed's too (lower is better)
+    assert "| _0.120 ± 0.000_ | **0.150 ± 0.000** | **0.250 ± 0.000** |" in text
+    assert "along c -> a -> b -> a" in text and "2 runs (replicates)" in text
+    assert "docs/results/tiny/protocol.json" in text
+    assert main(["results", "render", "--check", "--root", str(root)]) == 0
+    # a protocol.json from before the section (or from a run without held-out scenes): the
+    # block is refused naming the file, as the other optional tables are
+    old = _repo(tmp_path / "old", markdown)
+    assert main(["results", "render", "--check", "--root", str(old)]) == 1
+    assert (
+        "results:tiny:depth_forgetting: no table 'depth_forgetting' in "
+        "docs/results/tiny/protocol.json"
+    ) in capsys.readouterr().err
 
 
 def test_check_lists_every_block_that_differs_or_cannot_render(tmp_path, capsys):

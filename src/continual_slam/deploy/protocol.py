@@ -5,7 +5,9 @@ instances, seed + r). Within replicate r, per strategy (and update-cycle count o
 the needed streams form a prefix tree (evaluation.protocol.plan.plan_runs); each run is one call
 of run_adaptation in `replicate_<r>/runs/<strategy>_c<c>/<run>/`, the root runs starting fresh
 from the pre-trained weights, the others from their parent run's saved state (init_state).
-Errors are measured on each stream's last scene with `protocol.segment_lengths_m`.
+Errors are measured on each stream's last scene with `protocol.segment_lengths_m`; where the
+stream config lists held-out scenes, each strategy's depth-forgetting matrix of the longest
+stream is assembled from the summary.json of its chain of runs (evaluation.protocol.forgetting).
 protocol.json holds every raw number, the git commit and the resolved config; the tables and
 figures are drawn from it alone. A stopped protocol resumes: finished scenes are not run again.
 With `protocol.prune_states` a run's strategy.pt (its weights, optimisers and buffer) is deleted
@@ -38,6 +40,7 @@ from continual_slam.deploy.stream import scene_folder_name
 from continual_slam.evaluation.continual_metrics import Stream, continual_scores, format_stream
 from continual_slam.evaluation.heading import heading_change_deg
 from continual_slam.evaluation.protocol import figures, report
+from continual_slam.evaluation.protocol.forgetting import assemble_stream, forgetting_section
 from continual_slam.evaluation.protocol.measure import (
     load_scene_trajectories,
     relative_step_errors_percent,
@@ -46,8 +49,10 @@ from continual_slam.evaluation.protocol.measure import (
 from continual_slam.evaluation.protocol.plan import (
     PlannedRun,
     ProtocolStreams,
+    longest_stream,
     plan_runs,
     protocol_streams,
+    run_chain,
     states_no_longer_needed,
 )
 from continual_slam.evaluation.protocol.publish import publish_results
@@ -55,9 +60,10 @@ from continual_slam.evaluation.protocol.replicates import (
     Replicate,
     replicate_config,
     replicates,
+    summary_record,
     varies,
 )
-from continual_slam.evaluation.statistics import paired_difference, summarize
+from continual_slam.evaluation.statistics import paired_difference
 from continual_slam.provenance import git_revision
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, STATE_FILE, saved_progress
 
@@ -170,6 +176,12 @@ def _main_streams(cfg: DictConfig, streams: ProtocolStreams) -> list[Stream]:
     return main
 
 
+def _forgetting_stream(cfg: DictConfig, streams: ProtocolStreams) -> Stream:
+    """The stream whose depth-forgetting matrix the protocol reports: the longest main stream,
+    the one that deploys every deployment scene in order (c -> k1 -> r1 -> k2 -> r2)."""
+    return longest_stream(_main_streams(cfg, streams))
+
+
 def _ablation_streams(cfg: DictConfig) -> list[Stream]:
     """What each of Table 6's rows runs (protocol.ablation.streams after the pre-training)."""
     pretrain = str(cfg.protocol.pretraining)
@@ -254,7 +266,7 @@ def _execute(
     runs in any call of the protocol) is left to continue from it."""
 
     def folder(run: PlannedRun) -> Path:
-        return output_dir / "runs" / variant.folder / run.name
+        return _run_folder(output_dir, variant, run)
 
     def scenes_of(run: PlannedRun) -> list:
         return [scenes[name] for name in run.scenes]
@@ -304,6 +316,22 @@ def _execute(
             }
         )
     return scene_dirs, records
+
+
+def _run_folder(output_dir: Path, variant: Variant, run: PlannedRun) -> Path:
+    """Where a replicate (output_dir) keeps one run of a variant."""
+    return output_dir / "runs" / variant.folder / run.name
+
+
+def _stream_forgetting(run_dirs: list[Path], stream: Stream) -> dict | None:
+    """The depth-forgetting matrices of `stream` from the summary.json of each run of its
+    chain (assemble_stream), or None where a run has none (no stream.heldout_scenes)."""
+    sections = [
+        json.loads((d / "summary.json").read_text()).get("depth_forgetting") for d in run_dirs
+    ]
+    if not all(sections):
+        return None
+    return assemble_stream(sections, [str(d) for d in run_dirs], len(stream) - 1)
 
 
 def _scores(errors: Mapping[Stream, Mapping], streams: ProtocolStreams) -> dict | None:
@@ -398,9 +426,10 @@ def _run_replicate(
     output_dir: Path,
     shared_weights: Path | None,
     with_ablation: bool,
-) -> tuple[dict, list[dict], ProtocolStreams]:
+) -> tuple[dict, list[dict], ProtocolStreams, dict[str, dict | None]]:
     """Every strategy over every needed stream of one replicate in output_dir/replicate_<r>;
-    returns its protocol.json entry, its run records and its streams."""
+    returns its protocol.json entry, its run records, its streams and each strategy's
+    depth-forgetting matrices of the longest stream (None without held-out scenes)."""
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     rep_cfg = replicate_config(cfg, replicate)
     rep_dir = output_dir / replicate.folder
@@ -419,11 +448,14 @@ def _run_replicate(
     lengths_m = [float(length) for length in protocol.segment_lengths_m]
     errors: dict[Variant, dict[Stream, dict]] = {}
     scene_dirs_of: dict[str, dict[Stream, Path]] = {}
+    forgetting: dict[str, dict | None] = {}
+    longest = _forgetting_stream(rep_cfg, streams)
     records = []
     for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
         kept_for = plan_runs(_streams_kept_for(rep_cfg, streams, variant) + needed)
+        runs = plan_runs(needed)
         scene_dirs, run_records = _execute(
-            rep_cfg, strategy_cfgs, variant, plan_runs(needed), rep_dir, weights, scenes, kept_for
+            rep_cfg, strategy_cfgs, variant, runs, rep_dir, weights, scenes, kept_for
         )
         records += [{"replicate": replicate.index, **record} for record in run_records]
         errors[variant] = {
@@ -432,6 +464,8 @@ def _run_replicate(
         }
         if variant == Variant(variant.strategy, int(cfg.adaptation.update_cycles)):
             scene_dirs_of[variant.strategy] = scene_dirs
+            chain = [_run_folder(rep_dir, variant, run) for run in run_chain(runs, longest)]
+            forgetting[variant.strategy] = _stream_forgetting(chain, longest)
     strategies = [str(s) for s in protocol.strategies]
     main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
     figure_scene = scenes[str(protocol.retention_figure.stream[-1])]
@@ -456,7 +490,7 @@ def _run_replicate(
         entry["ablation_rows"] = [
             {**row, "errors": _by_stream(row["errors"])} for row in _ablation_rows(cfg, errors)
         ]
-    return entry, records, streams
+    return entry, records, streams, {s: forgetting[s] for s in strategies}
 
 
 def _heading_change(scene) -> float | None:
@@ -500,14 +534,7 @@ def _score_summary(result: dict) -> dict:
         summary["scores"][strategy] = {}
         for name in report.SCORE_NAMES:
             values = [None if s is None else s[name] for s in scores]
-            stats = summarize(values)
-            summary["scores"][strategy][name] = {
-                "values": values,
-                "n": stats.n,
-                "mean": stats.mean,
-                "std": stats.std,
-                "ci95": None if stats.ci95 is None else list(stats.ci95),
-            }
+            summary["scores"][strategy][name] = summary_record(values)
     reference = result["reference_strategy"]
     if reference in per_strategy:
         for baseline in per_strategy:
@@ -558,10 +585,10 @@ def run_protocol(
     ablation_count = len(all_replicates) if ablation_replicates is None else ablation_replicates
     has_ablation = bool(_ablation_variants(cfg)) and int(ablation_count) > 0
 
-    entries, records, streams = [], [], None
+    entries, records, streams, forgetting = [], [], None, []
     for replicate in all_replicates:
         with_ablation = has_ablation and replicate.index < int(ablation_count)
-        entry, run_records, rep_streams = _run_replicate(
+        entry, run_records, rep_streams, rep_forgetting = _run_replicate(
             cfg, replicate, strategy_cfgs, output_dir, weights, with_ablation
         )
         if streams is not None and rep_streams != streams:
@@ -572,6 +599,7 @@ def run_protocol(
         streams = rep_streams
         entries.append(entry)
         records += run_records
+        forgetting.append(rep_forgetting)
 
     strategies = [str(s) for s in protocol.strategies]
     non_adapting = [
@@ -597,6 +625,12 @@ def run_protocol(
         "pretrained_weights": None if weights is None else str(weights),
         "replicates": entries,
         "ablation": _ablation_summary(cfg, entries) if has_ablation else None,
+        "depth_forgetting": forgetting_section(
+            _forgetting_stream(cfg, streams),
+            strategies,
+            forgetting,
+            [replicate.index for replicate in all_replicates],
+        ),
         "runs": records,
         "config": _resolved(cfg),
     }

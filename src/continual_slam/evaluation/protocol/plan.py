@@ -138,3 +138,35 @@ def states_no_longer_needed(runs: Sequence[PlannedRun], finished: Set[Stream]) -
     continues from (`finished`: the end streams of the runs done so far)."""
     pending_starts = {run.start for run in runs if run.end not in finished}
     return [run.end for run in runs if run.end in finished and run.end not in pending_starts]
+
+
+def longest_stream(streams: Iterable[Stream]) -> Stream:
+    """The longest of `streams` (the first listed where several are as long). Over the protocol's
+    main streams it is the one that deploys every deployment scene in order, the paper's
+    c -> k1 -> r1 -> k2 -> r2."""
+    streams = [tuple(stream) for stream in streams]
+    if not streams:
+        raise ValueError("no streams to choose the longest from")
+    return max(streams, key=len)
+
+
+def run_chain(runs: Sequence[PlannedRun], stream: Stream) -> list[PlannedRun]:
+    """The runs of `runs` (a plan_runs plan) that deploy `stream`'s scenes, the fresh one first,
+    each continuing from the state of the one before; the last may deploy scenes beyond
+    `stream`. ValueError where the plan does not deploy all of `stream`."""
+    stream = tuple(stream)
+    position, chain = stream[:1], []
+    while len(position) < len(stream):
+        following = stream[: len(position) + 1]
+        run = next(
+            (r for r in runs if r.start == position and r.end[: len(following)] == following), None
+        )
+        covered = None if run is None else min(len(run.end), len(stream))
+        if run is None or run.end[:covered] != stream[:covered]:
+            raise ValueError(
+                f"no planned run continues {format_stream(position)} along the stream "
+                f"{format_stream(stream)}"
+            )
+        chain.append(run)
+        position = stream[:covered]
+    return chain

@@ -8,7 +8,8 @@ A Markdown file holds generated blocks between markers:
 
 <name> is a folder `<results_dir>/<name>/` (docs/results/ in the repository) with a
 protocol.json (`python train.py experiment=protocol`; <table> one of report.build_tables' names:
-errors, aq, rq, differences, update_cycles), a summary.json (any `python train.py` deployment;
+errors, aq, rq, and where the run made them differences, update_cycles, depth_forgetting), a
+summary.json (any `python train.py` deployment;
 <table> `scenes`, evaluation.run_summary) or a table.json (one table an analysis script wrote:
 title, columns, rows, formats by column index, notes; <table> `table`). Rendering replaces each
 block's content with the table made from that file and a line naming the command and the commit
@@ -116,10 +117,13 @@ def provenance_line(name: str, result: CommittedResult, results_dir_label: str) 
 
 
 def render_block(name: str, table: str, result: CommittedResult, results_dir_label: str) -> str:
-    """The content of block results:<name>:<table> (KeyError for an unknown table)."""
+    """The content of block results:<name>:<table> (KeyError for a table the result does not
+    give: an unknown name, or an optional table its run did not make)."""
     tables = result.tables()
     if table not in tables:
-        raise KeyError(f"no table {table!r} in {name} (has {sorted(tables)})")
+        raise KeyError(
+            f"no table {table!r} in {results_dir_label}/{name}/{result.file} (has {sorted(tables)})"
+        )
     markdown = tables[table].to_markdown(heading=False)
     return f"{markdown}\n{provenance_line(name, result, results_dir_label)}\n"
 
@@ -209,7 +213,12 @@ def render_repository(
     return files, problems, drawn
 
 
-RUN_SCENE_FILES = ("trajectory.txt", "ground_truth.txt")
+RUN_SCENE_FILES = (
+    "trajectory.txt",
+    "ground_truth.txt",
+    "trajectory_odometry.txt",  # slam=gtsam: summary.png draws the odometry beside the result
+    "map.png",  # slam=gtsam: the map against the world's geometry, shown in the docs
+)
 OVERLAY_STILL = "overlay_last_frame.png"  # from a scene's overlay.mp4 (outputs.video=true)
 
 
@@ -217,7 +226,7 @@ def add_result(run_dir: Path, target: Path) -> list[Path]:
     """Copy a run folder's result files into `target` (a results folder); returns the copies.
 
     A protocol run gives protocol.json; a `python train.py` run summary.json and, for each scene
-    it lists, scenes/<scene>/trajectory.txt and ground_truth.txt (those that exist) and, from a
+    it lists, the scene files of RUN_SCENE_FILES (those that exist) and, from a
     scene's overlay.mp4, its last frame as overlay_last_frame.png."""
     if (run_dir / "protocol.json").is_file():
         target.mkdir(parents=True, exist_ok=True)

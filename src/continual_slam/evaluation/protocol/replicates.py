@@ -6,14 +6,17 @@ and route), a mapping is merged into the scene's config (any field: `sequence`, 
 a toy scene's `seed`). An empty list keeps `protocol.scenes` for every replicate, so replicates
 differ only in the seed (real data, which has one instance per scene name); otherwise it needs
 at least `protocol.replicates` entries, and an entry must not leave out a scene.
+`summary_record` is how protocol.json stores one number over the replicates.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from omegaconf import DictConfig, OmegaConf
+
+from continual_slam.evaluation.statistics import summarize
 
 
 @dataclass(frozen=True)
@@ -93,3 +96,17 @@ def replicate_config(cfg: DictConfig, replicate: Replicate) -> DictConfig:
     container["seed"] = replicate.seed
     container["protocol"]["scenes"] = replicate.scene_cfgs
     return OmegaConf.create(container)
+
+
+def summary_record(values: Sequence[float | None]) -> dict:
+    """One number over the replicates as protocol.json stores it: every replicate's value (None
+    where it has none), how many are present, their mean, sample std and 95 % Student-t
+    interval (None where undefined)."""
+    stats = summarize(values)
+    return {
+        "values": [None if v is None else float(v) for v in values],
+        "n": stats.n,
+        "mean": stats.mean,
+        "std": stats.std,
+        "ci95": None if stats.ci95 is None else list(stats.ci95),
+    }

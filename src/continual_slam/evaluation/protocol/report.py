@@ -4,7 +4,8 @@ Every number of a table is a `Replicated` cell: one value per replicate of the p
 prints it as "mean ± std" (the single value with one replicate), CSV writes one row per
 replicate, so every raw value is kept. AQ / RQ also get a 95 % Student-t interval and the
 per-replicate values, and `differences_table` pairs a reference strategy (dual) with each
-baseline replicate by replicate.
+baseline replicate by replicate; `depth_forgetting_table` gives the BWT / FWT of the held-out
+depth along the protocol's longest stream the same way.
 
 Ranks compare the means as printed, so equal printed numbers share a mark (the paper bolds
 B_expert and CL-SLAM alike where both give 2.50); missing values (None) are printed "--" and
@@ -29,7 +30,7 @@ BEST, SECOND = "best", "second"
 MARKDOWN_MARKS = {BEST: "**{}**", SECOND: "_{}_", "": "{}"}
 MARK_LEGEND = "**bold**: best, _italic_: second best"
 ERROR_FORMAT, AQ_FORMAT, RQ_FORMAT, FPS_FORMAT = ".2f", ".3f", ".1f", ".2f"
-STEPS_FORMAT = ".2f"
+STEPS_FORMAT, FORGETTING_FORMAT = ".2f", ".3f"
 RQ_SCALE = 1e3  # RQ printed x 10^-3, as in the paper
 SCORE_NAMES = ("aq_trans", "aq_rot", "rq_trans", "rq_rot")
 SCORE_LABELS = {
@@ -260,6 +261,59 @@ def _score_values(scores, strategy: str, name: str, scale: float = 1.0) -> Repli
     return replicated([None if s is None else s[name] * scale for s in per_replicate])
 
 
+@dataclass(frozen=True)
+class ScoreColumn:
+    """A column of Replicated cells in a score table: its label, which way is better, whether
+    it also gets a 95 % interval and every replicate's value (`spread`, shown with two
+    replicates or more), and whether it ranks the table's `unranked` rows too (`rank_all`)."""
+
+    label: str
+    higher_is_better: bool = True
+    spread: bool = True
+    rank_all: bool = False
+
+
+def _replicated_table(
+    title: str,
+    key_columns: Sequence[str],
+    columns: Sequence[ScoreColumn],
+    rows: Sequence[tuple[Sequence[str], Sequence[Replicated]]],
+    fmt: str,
+    notes: list[str],
+    unranked: Sequence[int] = (),
+) -> Table:
+    """Rows of key texts (`key_columns`) then one Replicated cell per column of `columns`, each
+    printed mean ± std and ranked by its mean over the rows not in `unranked` (row indices;
+    every row in a `rank_all` column)."""
+    count = max((len(cell.values) for _, cells in rows for cell in cells), default=1)
+    names, formats, ranked = list(key_columns), {}, []
+    for column in columns:
+        names.append(column.label)
+        formats[len(names) - 1] = fmt
+        ranked.append((len(names) - 1, column))
+        if count >= 2 and column.spread:
+            names += [f"{column.label} 95 % CI", f"{column.label} per run"]
+            formats[len(names) - 2] = formats[len(names) - 1] = fmt
+    table_rows = []
+    for keys, cells in rows:
+        row: list = list(keys)
+        for column, cell in zip(columns, cells, strict=True):
+            row.append(cell)
+            if count >= 2 and column.spread:
+                row += [Interval(summarize(cell.values).ci95), PerRun(cell.values)]
+        table_rows.append(row)
+    if count >= 2 and any(column.spread for column in columns):
+        notes = [*notes, "95 % CI: Student t over the replicates."]
+    table = Table(title, names, table_rows, formats, notes=[*notes, replicates_note(count)])
+    table.marks = [[""] * len(names) for _ in table_rows]
+    for c, column in ranked:
+        rows_ranked = [r for r in range(len(table_rows)) if column.rank_all or r not in unranked]
+        marks = rank_marks([table_rows[r][c] for r in rows_ranked], fmt, column.higher_is_better)
+        for r, mark in zip(rows_ranked, marks, strict=True):
+            table.marks[r][c] = mark
+    return table
+
+
 def _score_table(
     title: str,
     names: Sequence[str],
@@ -271,32 +325,17 @@ def _score_table(
 ) -> Table:
     """Per strategy the mean ± std of each score; with two replicates or more also its 95 %
     interval and every replicate's value. Strategies in `blank` print "--"."""
-    count = max((len(_as_list(v)) for v in scores.values()), default=1)
-    columns, formats = ["Strategy"], {}
-    for name in names:
-        label = SCORE_LABELS[name]
-        columns.append(label)
-        formats[len(columns) - 1] = fmt
-        if count >= 2:
-            columns += [f"{label} 95 % CI", f"{label} per run"]
-            formats[len(columns) - 2] = formats[len(columns) - 1] = fmt
     rows = []
     for strategy in scores:
-        row: list = [strategy]
+        cells = []
         for name in names:
             cell = _score_values(scores, strategy, name, scale)
             if strategy in blank:
                 cell = Replicated((None,) * len(cell.values))
-            row.append(cell)
-            if count >= 2:
-                row += [Interval(summarize(cell.values).ci95), PerRun(cell.values)]
-        rows.append(row)
-    if count >= 2:
-        notes = [*notes, "95 % CI: Student t over the replicates."]
-    table = Table(title, columns, rows, formats, notes=[*notes, replicates_note(count)])
-    value_columns = [i for i, c in enumerate(columns[1:], 1) if c in SCORE_LABELS.values()]
-    _mark_columns(table, value_columns, higher_is_better=True)
-    return table
+            cells.append(cell)
+        rows.append(([strategy], cells))
+    columns = [ScoreColumn(SCORE_LABELS[name]) for name in names]
+    return _replicated_table(title, ["Strategy"], columns, rows, fmt, notes)
 
 
 def aq_table(scores: Mapping, segment_lengths_m: Sequence[float]) -> Table:
@@ -388,6 +427,64 @@ def differences_table(
     )
 
 
+#: the depth-forgetting table's transfer columns: (error, transfer, label, higher is better)
+FORGETTING_COLUMNS = (
+    ("abs_rel", "bwt", "BWT abs rel", False),
+    ("abs_rel", "fwt", "FWT abs rel", False),
+    ("a1", "bwt", "BWT a1", True),
+    ("a1", "fwt", "FWT a1", True),
+)
+
+
+def depth_forgetting_table(section: Mapping, non_adapting: Sequence[str] = ()) -> Table:
+    """Per strategy, for the learner whose weights carry over (its `kept_learner`), BWT and FWT
+    of abs rel and a1 over the replicates and the abs rel of the last row per environment.
+    section: protocol.json's `depth_forgetting` (evaluation.protocol.forgetting); strategies in
+    `non_adapting` keep their start networks, so their transfers are not ranked."""
+    environments = list(section["environments"])
+    rows, unranked = [], []
+    for strategy, entry in section["strategies"].items():
+        learner = entry["kept_learner"]
+        errors = entry["learners"][learner]
+        cells = [
+            replicated(errors[e][transfer]["values"]) for e, transfer, _, _ in FORGETTING_COLUMNS
+        ]
+        cells += [replicated(errors["abs_rel"]["last_row"][env]["values"]) for env in environments]
+        if strategy in non_adapting:
+            unranked.append(len(rows))
+        rows.append(([strategy, learner], cells))
+    columns = [ScoreColumn(label, higher) for _, _, label, higher in FORGETTING_COLUMNS]
+    columns += [
+        ScoreColumn(f"{env} abs rel", False, spread=False, rank_all=True) for env in environments
+    ]
+    stream, row_names = list(section["stream"]), list(section["rows"])
+    notes = [
+        f"Depth of each held-out environment along {format_stream(stream)}, before the first "
+        f"scene and after each ({', '.join(row_names)}): GEM's backward and forward transfer "
+        "with environments as tasks. BWT: the last row minus the row right after the "
+        "environment was last trained on; FWT: the row before its first scene minus the start "
+        "row; each averaged over the environments it is defined for (-- where none).",
+        "abs rel: lower is better (a positive BWT is forgetting); a1 (delta < 1.25): higher is "
+        f"better (a negative BWT is forgetting); {MARK_LEGEND} (by the mean).",
+        "Learner: the strategy's learner whose weights carry over from scene to scene. The "
+        f"last columns: each environment's abs rel after the last scene ({row_names[-1]}).",
+    ]
+    fixed = [strategy for strategy in section["strategies"] if strategy in non_adapting]
+    if fixed:
+        notes.append(
+            f"{', '.join(fixed)}: no adaptation, its networks never change (transfers not ranked)."
+        )
+    return _replicated_table(
+        "Depth forgetting on held-out frames",
+        ["Strategy", "Learner"],
+        columns,
+        rows,
+        FORGETTING_FORMAT,
+        notes,
+        unranked,
+    )
+
+
 def format_cell(value: float | None, fmt: str) -> str:
     return "--" if value is None else format(value, fmt)
 
@@ -453,7 +550,8 @@ def _stream(text: str) -> Stream:
 
 def build_tables(result: Mapping) -> dict[str, Table]:
     """Every table of a protocol.json's content: errors, aq, rq, differences (where the
-    reference strategy ran with a baseline), update_cycles (where the ablation ran)."""
+    reference strategy ran with a baseline), update_cycles (where the ablation ran),
+    depth_forgetting (where the runs scored held-out depth, stream.heldout_scenes)."""
     strategies = list(result["strategies"])
     lengths_m = list(result["segment_lengths_m"])
     replicates = result["replicates"]
@@ -491,4 +589,7 @@ def build_tables(result: Mapping) -> dict[str, Table]:
         tables["update_cycles"] = update_cycles_table(
             ablation["strategy"], ablation_rows, streams, lengths_m
         )
+    forgetting = result.get("depth_forgetting") or {}
+    if forgetting.get("strategies"):
+        tables["depth_forgetting"] = depth_forgetting_table(forgetting, non_adapting)
     return tables
