@@ -3,12 +3,13 @@ KITTI format, frame_indices.txt, metrics.json, trajectory.png, ground_truth.txt 
 has ground truth, the per-frame frames.csv and diagnostics.png, the SLAM backend's outputs,
 overlay.mp4 with outputs.video) and
 per run summary.json, summary.png and the printed table; the scene scalars, the frames table and
-the figures also reach the loggers (W&B, CSV). Without figures (outputs.figures=false) the three
-PNG files are left out; the files they are drawn from are written all the same."""
+the figures also reach the loggers (W&B, CSV). Without figures (outputs.figures=false) the PNG
+files are left out; the files they are drawn from are written all the same."""
 
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -130,8 +131,12 @@ def write_scene_outputs(
         "wall_seconds": wall_s,
         **module.async_summary(),
         **module.slam.summary(),
-        **module.slam.write_outputs(folder, scene_ground_truth(scene)),
     }
+    started = time.perf_counter()
+    metrics.update(module.slam.write_outputs(folder, scene_ground_truth(scene), figure))
+    # the backend's share of the scene: per frame (inside seconds_per_frame) and at its end
+    metrics["slam_seconds_per_frame"] = module.seconds_in_slam / max(module.frames_used, 1)
+    metrics["slam_outputs_seconds"] = time.perf_counter() - started
     gt_all = getattr(scene, "ground_truth_T_world_cam", None)
     gt = None
     if gt_all is not None and len(frame_indices) >= 2:

@@ -72,8 +72,8 @@ class Deployment:
     - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
     - `overlay_video`: write each scene's overlay.mp4 (input, depth, path so far;
       `continual_slam.evaluation.overlay`).
-    - `figures`: draw each scene's trajectory.png and diagnostics.png and the run's summary.png
-      (`outputs.RunWriter`).
+    - `figures`: draw each scene's trajectory.png, diagnostics.png and map.png and the run's
+      summary.png and depth_forgetting.png (`outputs.RunWriter`).
     - `depth`: how depth is scored against the scenes' ground truth, per frame and on
       held-out frames (`continual_slam.deploy.depth_evaluation`).
     """

@@ -201,6 +201,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.nonfinite_updates = 0
         self.consecutive_faults = 0
         self.seconds_adapting = 0.0
+        self.seconds_in_slam = 0.0  # in the SLAM backend's add_frame
         self.asynchronous = options.asynchronous if options.asynchronous.enabled else None
         self._worker: UpdateWorker | None = None
         self._snapshot: PoseSnapshot | None = None
@@ -290,7 +291,7 @@ class OnlineAdaptationModule(L.LightningModule):
         if len(self.window) > 1:
             self.window_distances_m.append(distance_m)
         if len(self.window) == 1:
-            self.slam.add_frame(frame, None)
+            self._add_to_slam(frame, None)
             record.step_seconds = time.perf_counter() - started
             return None
         metrics: dict[str, float] = {}
@@ -303,7 +304,7 @@ class OnlineAdaptationModule(L.LightningModule):
                 T_prev_cur, metrics = self._adapt(triplet.to(self.device), frames, record)
             else:
                 T_prev_cur = self._adapt_behind(triplet.to(self.device), frames, started, record)
-        self.slam.add_frame(frame, T_prev_cur)
+        self._add_to_slam(frame, T_prev_cur)
         record.step_seconds = time.perf_counter() - started
         self.seconds_adapting += record.step_seconds
         record.step_translation_m, record.step_rotation_deg = step_motion(T_prev_cur)
@@ -314,6 +315,11 @@ class OnlineAdaptationModule(L.LightningModule):
         self.log("frames_used", float(self.frames_used), prog_bar=True, logger=False)
         self._log_metrics(metrics)
         return None
+
+    def _add_to_slam(self, frame: Frame, T_prev_cur: np.ndarray | None) -> None:
+        started = time.perf_counter()
+        self.slam.add_frame(frame, T_prev_cur)
+        self.seconds_in_slam += time.perf_counter() - started
 
     @torch.no_grad()
     def _predict_pose(self, earlier: torch.Tensor, later: torch.Tensor) -> np.ndarray:
@@ -518,6 +524,7 @@ class OnlineAdaptationModule(L.LightningModule):
             "nonfinite_updates": self.nonfinite_updates,
             "consecutive_faults": self.consecutive_faults,
             "seconds_adapting": self.seconds_adapting,
+            "seconds_in_slam": self.seconds_in_slam,
             "window": [frame.to_dict() for frame in self.window],
             "window_distances_m": list(self.window_distances_m),
             "gate": self.gate.state_dict(),
@@ -536,6 +543,7 @@ class OnlineAdaptationModule(L.LightningModule):
         self.nonfinite_updates = int(state["nonfinite_updates"])
         self.consecutive_faults = int(state["consecutive_faults"])
         self.seconds_adapting = float(state["seconds_adapting"])
+        self.seconds_in_slam = float(state.get("seconds_in_slam", 0.0))
         self.window.extend(Frame.from_dict(frame) for frame in state["window"])
         self.window_distances_m.extend(float(d) for d in state["window_distances_m"])
         self.gate.load_state_dict(state["gate"])

@@ -85,10 +85,13 @@ class SlamBackend(ABC):
     def summary(self) -> dict:
         return {}
 
-    def write_outputs(self, folder: Path, ground_truth: SceneGroundTruth | None = None) -> dict:
+    def write_outputs(
+        self, folder: Path, ground_truth: SceneGroundTruth | None = None, figures: bool = True
+    ) -> dict:
         """Write backend-specific files of the finished scene into ``folder`` (which exists);
         returns metrics for metrics.json. ``ground_truth``, where the scene has any, lets a
-        backend score what it built (e.g. its map) against the world; None skips the scoring."""
+        backend score what it built (e.g. its map) against the world; None skips the scoring.
+        Without ``figures`` (outputs.figures=false) a backend draws no PNG."""
         return {}
 
 

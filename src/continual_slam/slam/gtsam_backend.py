@@ -364,7 +364,9 @@ class GtsamBackend(SlamBackend):
             "loops_rejected_by_reason": dict(sorted(rejected.items())),
         }
 
-    def write_outputs(self, folder: Path, ground_truth: SceneGroundTruth | None = None) -> dict:
+    def write_outputs(
+        self, folder: Path, ground_truth: SceneGroundTruth | None = None, figures: bool = True
+    ) -> dict:
         """loops.json, trajectory_odometry.txt, map.ply and map.png; returns summary() and
         map_points.
 
@@ -404,9 +406,10 @@ class GtsamBackend(SlamBackend):
             metrics.update(self._loop_quality(ground_truth.T_world_cam))
         views = self._ground_truth_views(ground_truth)
         if views is None:
-            plot_map_top_down(folder / "map.png", points, colours, T_world_cam, folder.name)
+            if figures:
+                plot_map_top_down(folder / "map.png", points, colours, T_world_cam, folder.name)
             return metrics
-        scored = self._score_map(folder, views, ground_truth.T_world_cam)
+        scored = self._score_map(folder, views, ground_truth.T_world_cam, figures)
         return {**metrics, **scored, "map_points": len(points)}
 
     def _loop_quality(self, gt_T_world_cam: np.ndarray) -> dict:
@@ -460,9 +463,14 @@ class GtsamBackend(SlamBackend):
         return views
 
     def _score_map(
-        self, folder: Path, views: dict[int, GroundTruthView], gt_T_world_cam: np.ndarray
+        self,
+        folder: Path,
+        views: dict[int, GroundTruthView],
+        gt_T_world_cam: np.ndarray,
+        figures: bool,
     ) -> dict:
-        """map_reference.ply, map.png against the reference, and the map_* metrics."""
+        """map_reference.ply, map.png against the reference (with figures), and the map_*
+        metrics."""
         indices, T_world_cam = self.trajectory()
         _, T_world_cam_odometry = self.odometry_trajectory()
         gt = np.asarray(gt_T_world_cam, np.float64)
@@ -486,6 +494,8 @@ class GtsamBackend(SlamBackend):
         odometry_points, _ = self.dense_map.world_points(T_world_cam_odometry, keys)
         odometry = map_quality(odometry_points, reference)
         metrics.update({f"map_odometry_{name}": value for name, value in odometry.items()})
+        if not figures:
+            return metrics
         plot_map_against_reference(
             folder / "map.png",
             points,
