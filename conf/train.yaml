@@ -6,7 +6,7 @@ defaults:
   - loss: self_supervised
   - strategy: dual
   - buffer: unbounded
-  - slam: odometry
+  - slam: gtsam              # loop closure, pose graph, dense map (odometry: chaining alone)
   - trainer: cpu
   - logger: wandb
   - adaptation: base         # typed: continual_slam.lit.options.AdaptationOptions
@@ -31,7 +31,8 @@ outputs:
   video: false              # per scene overlay.mp4: input, depth and the path so far, one video
                             # frame per used frame (its frames are files until the scene ends,
                             # so a killed run keeps them; continual_slam.evaluation.overlay)
-  figures: true             # per scene trajectory.png and diagnostics.png, per run summary.png;
+  figures: true             # per scene trajectory.png, diagnostics.png and map.png, per run
+                            # summary.png and depth_forgetting.png;
                             # false leaves them out (long sweeps), not the files they show
 
 evaluation:

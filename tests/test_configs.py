@@ -48,8 +48,18 @@ def test_every_option_composes_with_train(group, option):
     assert cfg.task == "adapt"
 
 
-#: experiments that choose a deployment-only group (slam), which pretrain.yaml does not have
-DEPLOYMENT_ONLY_EXPERIMENTS = {"loop", "smoke_slam"}
+#: experiments that choose a deployment-only group (slam), which pretrain.yaml does not have:
+#: the loop demos choose gtsam, the protocol's tables the odometry
+DEPLOYMENT_ONLY_EXPERIMENTS = {
+    "loop",
+    "smoke_slam",
+    "protocol",
+    "protocol_48x160",
+    "protocol_real",
+    "protocol_smoke",
+    "catalogue",
+    "update_cycles",
+}
 
 
 @pytest.mark.parametrize("group", ["dataset", "model", "loss", "trainer", "logger", "experiment"])

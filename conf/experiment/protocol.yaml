@@ -15,6 +15,8 @@
 # the earlier single run (59 min for one replicate then).
 # A stopped protocol resumes with hydra.run.dir=<its folder>: finished scenes are not run again.
 # Real data: experiment=protocol_real (KITTI 09, 10, RobotCar, Cityscapes; the devkit's lengths).
+defaults:
+  - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
 pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
   steps: 1000               # weights it otherwise hides almost every pixel and the networks
   automask_warmup_steps: 300  # escape to infinite depth with a constant pose)

@@ -13,6 +13,8 @@
 # Replicates: each scene name is one fixed recording here, with no other instance, so
 # replicate_scenes is empty and replicates vary only the adaptation seed (seed + r) on the same
 # scenes (protocol.json: "replicates_vary": "seed"); protocol.replicates=3 runs three seeds.
+defaults:
+  - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
 data_roots:
   kitti: ???
   kitti_raw: null
@@ -25,6 +27,8 @@ pretraining:
 stream:
   height: 192
   width: 640
+  heldout_scenes: []          # the synthetic held-out scenes of stream=paper match none of
+                              # these environments (KITTI's annotated depth: dataset.depth_root)
   pretraining_scenes:
     - _target_: continual_slam.data.cityscapes.CityscapesSequences
       root: ${data_roots.cityscapes}

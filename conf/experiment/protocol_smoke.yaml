@@ -4,6 +4,8 @@
 # strategy), in two replicates so the statistics run (mean ± std, t intervals, paired
 # differences), Tables 3-6, Fig. 5 and 6 and protocol.json; the numbers are meaningless.
 # About 5 min on 2 CPU cores (a single replicate measured 2 min 25 s with OMP_NUM_THREADS=1).
+defaults:
+  - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
 stream:
   num_frames: 16
   height: 32

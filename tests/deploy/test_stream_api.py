@@ -25,7 +25,7 @@ from continual_slam.strategies import DualNetworkStrategy, ExpertStrategy
 SEEDS = (0, 1)
 SIZE = {"num_frames": 4, "height": 32, "width": 64}  # two adapted frames per scene
 # values that vary between runs of the same computation
-TIMED = {"seconds_per_frame", "wall_seconds"}
+TIMED = {"seconds_per_frame", "wall_seconds", "slam_seconds_per_frame", "slam_outputs_seconds"}
 
 
 def _scenes() -> list[ToyScene]:
@@ -58,6 +58,7 @@ def _deploy_from_config(strategy: str, output_dir: Path) -> Path:
         [
             "dataset=toy",
             "stream=single",
+            "slam=odometry",  # OdometryBackend(), as the Python objects
             "logger=none",
             f"strategy={strategy}",
             "adaptation.update_cycles=2",
