@@ -41,6 +41,7 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from continual_slam.deploy.build import build_networks
+from continual_slam.evaluation.loop_metrics import pose_distance
 from continual_slam.evaluation.table_result import write_table_result
 from continual_slam.networks.checkpoints import load_weights
 from continual_slam.slam.gtsam_backend import loop_transform
@@ -68,13 +69,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("loop_verification_pr.json"))
     return parser.parse_args(argv)
-
-
-def distance_angle(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
-    """Camera centre distance (m) and relative rotation angle (deg) of two (4, 4) poses."""
-    cosine = (np.trace(T_a[:3, :3].T @ T_b[:3, :3]) - 1.0) / 2.0
-    angle = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
-    return float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])), angle
 
 
 @torch.no_grad()
@@ -108,7 +102,7 @@ def labelled_pairs(T_world_cam, first_revisit: int, exclude: int, other_count: i
         earlier = np.arange(0, max(j - exclude, 0))
         if len(earlier) == 0:
             continue
-        geometry = [distance_angle(T_world_cam[i], T_world_cam[j]) for i in earlier]
+        geometry = [pose_distance(T_world_cam[i], T_world_cam[j]) for i in earlier]
         nearest = int(np.argmin([d for d, _ in geometry]))
         distance, angle = geometry[nearest]
         if distance <= args.true_distance_m and angle <= args.true_angle_deg:

@@ -25,7 +25,8 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
         help="copy a run's result files into <results-dir>/NAME/ and draw its figures",
         description="From a protocol run folder: protocol.json. From a `python train.py` run "
         "folder: summary.json and each scene's trajectory.txt and ground_truth.txt (what "
-        "summary.png is drawn from).",
+        "summary.png is drawn from) and, from a slam=gtsam run, trajectory_odometry.txt and "
+        "map.png.",
     )
     add.add_argument("run_dir", type=Path, help="the run folder (Hydra's run dir)")
     add.add_argument("name", help="the results' name: docs/results/NAME/, results:NAME:<table>")

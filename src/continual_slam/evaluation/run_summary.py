@@ -175,8 +175,11 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
     ratio_axes.bar(positions + 0.2, ratio, width=0.4, color="C0", label="length ratio")
     ratio_axes.axhline(1.0, color="C0", lw=0.8, ls=":")
     ratio_axes.set_ylabel("estimate / ground-truth path length")
+    # headroom above the bars for the legend, drawn on the twin axes (on top of both)
+    axes.set_ylim(0, 1.35 * _finite_max(ate, 1.0))
+    ratio_axes.set_ylim(0, 1.35 * _finite_max(ratio, 1.0))
     handles = [*axes.get_legend_handles_labels()[0], *ratio_axes.get_legend_handles_labels()[0]]
-    axes.legend(handles=handles, loc="upper left", fontsize=8)
+    ratio_axes.legend(handles=handles, loc="upper left", fontsize=8, ncol=2)
     if quality:
         axes = figure.add_subplot(bottom[1])
         width = 0.8 / len(quality)
@@ -184,8 +187,9 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
             values = [_number(row.get(key)) for row in scenes]
             axes.bar(positions + (k - (len(quality) - 1) / 2) * width, values, width, label=label)
         axes.set_xticks(positions, labels, fontsize=7, rotation=12, ha="right")
-        axes.set_ylim(0, max(1.0, *(_number(row.get(key)) for key, _ in quality for row in scenes)))
-        axes.legend(loc="upper left", fontsize=8)
+        values = [_number(row.get(key)) for key, _ in quality for row in scenes]
+        axes.set_ylim(0, 1.35 * _finite_max(values, 1.0))
+        axes.legend(loc="upper left", fontsize=8, ncol=2)
     figure.tight_layout()
     figure.savefig(path, dpi=100)
     plt.close(figure)
@@ -194,6 +198,12 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
 def _width(fmt: str) -> int:
     """The field width of a format spec such as "7.2f" or "5d"."""
     return int(fmt.rstrip("dfs").split(".")[0])
+
+
+def _finite_max(values: list[float], floor: float) -> float:
+    """The largest finite value, at least floor."""
+    finite = [v for v in values if np.isfinite(v)]
+    return max([floor, *finite])
 
 
 def _number(value) -> float:

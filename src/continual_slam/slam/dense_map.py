@@ -287,7 +287,7 @@ def plot_map_against_reference(
         np.asarray(distances_m, np.float64),
         T_world_cam,
         "estimated trajectory",
-        f"{title}: map",
+        "map along the estimated path",
         max_points,
         adjustable="box",
         cmap="viridis",
@@ -303,11 +303,12 @@ def plot_map_against_reference(
         reference_colours / 255.0,
         gt_T_world_cam,
         "ground-truth trajectory",
-        f"{title}: reference (ground-truth depth and poses)",
+        "reference: true depth along the true path",
         max_points,
         adjustable="box",
     )
     right.set_ylabel("")  # shared with the left panel, and it would crowd the colour bar
+    figure.suptitle(title)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
