@@ -45,6 +45,8 @@ evaluation:
 
 pretraining:                # the stream's first stage, on stream.pretraining_scenes
   run: auto                 # auto: only when model.weights is unset; always; never
+  seed: ${seed}             # the pre-training's own seed: replicates of a deployment that vary
+                            # seed alone share one pre-training (and its cache) by fixing it
   steps: 800                # optimiser steps (batches) of self-supervised pre-training (the
                             # protocol takes 1000; 200 were too few for the metric scale: the
                             # first scene's path came out 0.23 long; with 600 the first scene's

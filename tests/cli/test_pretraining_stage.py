@@ -15,7 +15,7 @@ from tests.testing.configs import compose_config
 
 from continual_slam.deploy import adapt
 from continual_slam.deploy.adapt import run_adaptation
-from continual_slam.deploy.pretraining import build_pretraining_triplets
+from continual_slam.deploy.pretraining import build_pretraining_triplets, pretraining_digest
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.run_state import load_run_state
@@ -86,6 +86,15 @@ def test_the_cache_gives_the_same_weights_without_training_again(tmp_path: Path,
     # a different pre-training setting is a different cache entry
     run_adaptation(_config(tmp_path, ["strategy=fixed", "pretraining.steps=3"]), tmp_path / "x")
     assert len(list((tmp_path / "cache").glob("*.pt"))) == 2
+
+
+def test_replicates_varying_the_seed_share_a_pretraining_that_fixes_its_own(tmp_path: Path):
+    digest = {
+        overrides: pretraining_digest(_config(tmp_path, list(overrides)))
+        for overrides in [(), ("seed=1",), ("seed=1", "pretraining.seed=0")]
+    }
+    assert digest[("seed=1",)] != digest[()], "by default the run's seed seeds the pre-training"
+    assert digest[("seed=1", "pretraining.seed=0")] == digest[()]
 
 
 def test_given_weights_skip_pretraining_but_still_seed_the_buffer(tmp_path: Path):

@@ -85,7 +85,7 @@ def pretraining_digest(cfg: DictConfig) -> str:
 
     determining = {
         "version": PRETRAINING_VERSION,
-        "seed": cfg.seed,
+        "seed": int(cfg.pretraining.seed),
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "loss": OmegaConf.to_container(cfg.loss, resolve=True),
         "scenes": without_cache_dirs(
@@ -135,7 +135,8 @@ def pretrain_weights(
     steps = int(cfg.pretraining.steps)
     environment = getattr(triplets.scenes[0], "environment", "?")
     log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)
-    L.seed_everything(cfg.seed, workers=True)
+    seed = int(cfg.pretraining.seed)
+    L.seed_everything(seed, workers=True)
     depth_net, pose_net = build_networks(cfg.model)
     module = PretrainModule(
         depth_net,
@@ -151,14 +152,14 @@ def pretrain_weights(
         augmentation=instantiate(augmentation)
         if (augmentation := cfg.pretraining.get("augmentation"))
         else None,
-        augmentation_seed=int(cfg.seed),
+        augmentation_seed=seed,
     )
     loader = DataLoader(
         triplets,
         batch_size=int(cfg.pretraining.batch_size),
         shuffle=True,
         collate_fn=collate_triplets,
-        generator=torch.Generator().manual_seed(cfg.seed),
+        generator=torch.Generator().manual_seed(seed),
     )
     trainer = build_trainer(
         cfg.trainer,
