@@ -1,18 +1,22 @@
 # @package _global_
-# Loop closure on the synthetic world: python train.py experiment=loop
-# Pre-training as in the main job and experiment=protocol (c = cityscapes_like at 32x96, cached
-# and shared with them), then one KITTI-like scene that laps a 30 m block at 4 Hz and revisits
-# its start from frame 150, through the pose-graph backend. metrics.json compares ate_m
-# (optimised) with ate_m_odometry; docs/loop_closure.md has the committed result.
-# The detector settings are sized for this scene (one lap = 154 frames) and for LoopNet's
-# fallback descriptor (the depth encoder's features; no ImageNet MobileNet weights are bundled).
+# Loop closure as a robot would drive it: python train.py experiment=loop
+# One KITTI-like scene at KITTI's 10 Hz and speeds (8-9 m/s cruising, about 4.3 m/s through the
+# corners, which the environment's lateral acceleration bounds, and one stop): a lap of a
+# 40 m block (205 m, four right-angle corners) that comes back to its start and drives on
+# (500 frames, 250-270 m), through the pose-graph backend. metrics.json compares the optimised
+# path (ate_m) with the odometry alone (ate_m_odometry), the map after closure (map_fscore_50cm)
+# with the odometry's (map_odometry_fscore_50cm), and the loops with the true revisits
+# (loop_precision, loop_recall); docs/loop_closure.md has the committed runs.
+# Pre-training as the main job's (cached and shared with it): two cityscapes_like scenes.
+# (Two more cityscapes_like routes that turn at this scene's 10 Hz and speeds made the 800 steps
+# collapse to the DepthNet's minimum depth and millimetre steps; docs/loop_closure.md.)
+# A run takes about 7 min here after the pre-training.
 defaults:
   - override /slam: gtsam
 pretraining:
-  steps: 1000
-  automask_warmup_steps: 300
+  seed: 0                   # replicates (seed=1, 2 with stream.scenes.0.scene=2, 4) share one
+                            # pre-training, as the protocol's replicates do
 stream:
-  num_frames: 100
   height: 32
   width: 96
   scenes:
@@ -20,27 +24,22 @@ stream:
       environment:
         name: kitti_like_loop
         base: kitti_like
-        block_length_m: [30.0, 31.0]
+        block_length_m: [40.0, 42.0]
         street_width_m: [11.0, 11.5]
-        fps: 4.0
+        fps: 10.0
         time_jitter_s: 0.0
-        stop_probability: 0.0
+        stop_probability: 0.0           # (one stop is always drawn: the distance skip meets it)
         start_from_rest_probability: 0.0
-        cruise_speed_mps: [8.0, 8.0]
-      scene: 0
-      num_frames: 190
+        cruise_speed_mps: [8.0, 9.0]
+      scene: 0                          # even scenes lap a block; 2 and 4 are the replicates
+      num_frames: 500
       height: ${stream.height}
       width: ${stream.width}
       cache_dir: ${stream.cache_dir}
+  heldout_scenes: []
 slam:
   detector:
-    exclude_recent: 60        # about 40 % of a lap
+    exclude_recent: 200       # used frames (about 100 m): half a lap
     search_every: 1
-    cooldown: 10
-    similarity_threshold: 0.90  # at 32x96 with the pre-trained depth encoder's features the
-                              # true revisits' cosine similarity is 0.83-0.95 (median 0.88) and no
-                              # place 15 m or more away reaches 0.89 (every second-lap frame's
-                              # descriptor against the first lap's, measured once)
-  # verifier: the relative default (conf/slam/gtsam.yaml). On this scene with fixed pre-trained
-  # networks it accepts no false pair where an absolute 0.35 accepts most (README "Loop
-  # closure"); at 48x160 the absolute 0.35 was this experiment's setting before.
+    cooldown: 20
+    similarity_threshold: 0.90  # the depth encoder's features (no ImageNet LoopNet weights)
