@@ -8,8 +8,9 @@
 # with the odometry's (map_odometry_fscore_50cm), and the loops with the true revisits
 # (loop_precision, loop_recall); docs/loop_closure.md has the committed runs.
 # Pre-training as the main job's (cached and shared with it): two cityscapes_like scenes.
-# (Two more cityscapes_like routes that turn at this scene's 10 Hz and speeds made the 800 steps
-# collapse to the DepthNet's minimum depth and millimetre steps; docs/loop_closure.md.)
+# (Two more cityscapes_like routes that turn a corner, at this scene's 10 Hz and speeds or at
+# the city's own 17 Hz, made the 800 steps collapse to near-minimum depth and millimetre steps;
+# docs/loop_closure.md.)
 # A run takes about 7 min here after the pre-training.
 defaults:
   - override /slam: gtsam
