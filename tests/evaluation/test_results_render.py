@@ -214,6 +214,29 @@ def test_check_lists_every_block_that_differs_or_cannot_render(tmp_path, capsys)
     assert (root / "README.md").read_text() == edited  # check writes nothing
 
 
+def test_unmatched_and_duplicated_markers_are_reported_and_the_file_is_not_rewritten(
+    tmp_path, capsys
+):
+    root = _repo(tmp_path, BLOCKS)
+    assert main(["results", "render", "--root", str(root)]) == 0
+    readme = root / "README.md"
+    rendered = readme.read_text()
+    # the end marker of the first block deleted: the block would run on into the next
+    no_end = rendered.replace("<!-- results:tiny:aq end -->", "", 1)
+    twice = rendered + "\n<!-- results:tiny:aq begin -->\n<!-- results:tiny:aq end -->\n"
+    stray = rendered + "\n<!-- results:tiny:rq end -->\n"
+    for text, reason in [
+        (no_end, "results:tiny:aq: begin marker at line 3 has no end marker"),
+        (twice, "results:tiny:aq: block at line"),
+        (stray, "results:tiny:rq: end marker at line"),
+    ]:
+        readme.write_text(text)
+        for mode in (["--check"], []):
+            assert main(["results", "render", *mode, "--root", str(root)]) == 1
+            assert reason in capsys.readouterr().err
+            assert readme.read_text() == text  # neither mode rewrites a file it cannot pair
+
+
 def test_the_repositorys_docs_match_their_committed_results(repo_root):
     """Every generated block of README.md and docs/*.md is what docs/results/* renders to
     (passes while there are no blocks)."""

@@ -4,9 +4,11 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from continual_slam.cli.main import main
 from continual_slam.evaluation.run_summary import format_summary_table
@@ -93,6 +95,54 @@ def test_add_refuses_a_folder_without_results(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["results", "add", str(tmp_path / "empty"), "x", "--root", str(tmp_path)]) == 1
     assert "neither protocol.json nor summary.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["../../escape", "/tmp/absolute", "a/b", ".", "..", ".hidden"])
+def test_add_refuses_a_name_that_is_not_a_plain_folder_name(tmp_path, capsys, name):
+    run = _run_folder(tmp_path)
+    root = tmp_path / "repo"
+    assert main(["results", "add", str(run), name, "--root", str(root)]) == 1
+    assert "a plain folder name" in capsys.readouterr().err
+    assert not root.exists() and not (tmp_path / "escape").exists()
+
+
+def test_add_refuses_an_incomplete_run_and_leaves_the_results_as_they_were(tmp_path, capsys):
+    run = _run_folder(tmp_path)
+    root = tmp_path / "repo"
+    assert main(["results", "add", str(run), "main", "--root", str(root)]) == 0
+    results = root / "docs" / "results"
+    before = {p: p.read_bytes() for p in results.rglob("*") if p.is_file()}
+    # a scene folder the summary lists is missing
+    shutil.move(run / "scenes" / "01_robotcar_like_0", tmp_path / "moved")
+    assert main(["results", "add", str(run), "main", "--root", str(root)]) == 1
+    assert "lists scene 01_robotcar_like_0, but" in capsys.readouterr().err
+    shutil.move(tmp_path / "moved", run / "scenes" / "01_robotcar_like_0")
+    # the run's saved progress has a scene the summary does not list (killed in between)
+    (run / "state").mkdir()
+    (run / "state" / "progress.json").write_text(
+        json.dumps(
+            {
+                "completed_scenes": ["00_kitti_like_0", "01_robotcar_like_0", "02_x"],
+                "logger_step": 3,
+            }
+        )
+    )
+    assert main(["results", "add", str(run), "main", "--root", str(root)]) == 1
+    assert "the summary does not match the run" in capsys.readouterr().err
+    after = {p: p.read_bytes() for p in results.rglob("*") if p.is_file()}
+    assert after == before and sorted(p.name for p in results.iterdir()) == ["main"]
+
+
+def test_add_replaces_the_folder_whole(tmp_path):
+    run = _run_folder(tmp_path)
+    root = tmp_path / "repo"
+    stale = root / "docs" / "results" / "main" / "scenes" / "99_old" / "trajectory.txt"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("from an earlier run")
+    assert main(["results", "add", str(run), "main", "--root", str(root)]) == 0
+    assert not stale.parent.exists()
+    assert sorted(p.name for p in (root / "docs" / "results").iterdir()) == ["main"]
+    assert (root / "docs" / "results" / "main" / "summary.png").is_file()
 
 
 def test_a_slam_run_adds_the_odometry_ate_and_the_loop_counts():

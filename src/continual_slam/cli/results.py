@@ -58,16 +58,19 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _add(args: argparse.Namespace) -> int:
-    from continual_slam.evaluation.protocol.render import add_result, draw_result_figures
+    from continual_slam.evaluation.protocol.render import publish_result
+    from continual_slam.run_state import saved_progress
 
     results_dir = args.results_dir or args.root / "docs" / "results"
     try:
-        copied = add_result(args.run_dir, results_dir / args.name)
+        progress = saved_progress(args.run_dir / "state")
+        finished = None if progress is None else list(progress.completed_scenes)
+        target, copied, drawn = publish_result(args.run_dir, results_dir, args.name, finished)
     except (FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
-    print(f"copied {len(copied)} file(s) into {results_dir / args.name}")
-    for path in draw_result_figures(results_dir / args.name):
+    print(f"copied {len(copied)} file(s) into {target}")
+    for path in drawn:
         print(f"drew {path}")
     return 0
 

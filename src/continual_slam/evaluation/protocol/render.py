@@ -14,14 +14,24 @@ summary.json (any `python train.py` deployment;
 title, columns, rows, formats by column index, notes; <table> `table`). Rendering replaces each
 block's content with the table made from that file and a line naming the command and the commit
 that produced the data; checking reports every block whose content differs (or whose result or
-table does not exist) without writing.
+table does not exist) without writing. Markers that pair with none (a begin without its end, an
+end without its begin) and a block given twice in one file are reported, and such a file is not
+rewritten.
+
+`cslam results add RUN NAME` (publish_result) copies a run's result files into
+`<results_dir>/NAME/`, NAME a plain folder name: it fills a hidden staging folder beside it,
+draws the figures there, and only then puts it in the place of the old folder, so a run it
+refuses (a scene folder missing, a summary that disagrees with the run's progress) or a failure
+half-way leaves the results as they were.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
+import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +52,9 @@ BLOCK = re.compile(
     r"(?P<end><!-- results:(?P=name):(?P=table) end -->)",
     re.DOTALL,
 )
+MARKER = re.compile(r"<!-- results:(?P<name>[\w.-]+):(?P<table>[\w-]+) (?P<kind>begin|end) -->")
+#: a results folder's name: a plain name that block markers can spell, no path, not hidden
+RESULT_NAME = re.compile(r"[\w-][\w.-]*")
 
 
 @dataclass(frozen=True)
@@ -93,7 +106,9 @@ def load_results(results_dir: Path) -> dict[str, CommittedResult]:
     """{name: its result} of every results_dir/<name>/ holding one of RESULT_FILES."""
     if not results_dir.is_dir():
         return {}
-    folders = sorted(path for path in results_dir.iterdir() if path.is_dir())
+    folders = sorted(
+        path for path in results_dir.iterdir() if path.is_dir() and RESULT_NAME.fullmatch(path.name)
+    )
     loaded = {folder.name: load_result(folder) for folder in folders}
     return {name: result for name, result in loaded.items() if result is not None}
 
@@ -162,6 +177,40 @@ def render_text(
     return BLOCK.sub(replace, text), problems
 
 
+def marker_problems(text: str, path: Path) -> list[BlockProblem]:
+    """Markers of `text` that pair with none, and blocks given twice in it."""
+    problems: list[BlockProblem] = []
+    seen: set[tuple[str, str]] = set()
+    opened: re.Match | None = None
+
+    def line(match: re.Match) -> int:
+        return text.count("\n", 0, match.start()) + 1
+
+    def problem(match: re.Match, reason: str) -> None:
+        problems.append(BlockProblem(path, match["name"], match["table"], reason))
+
+    for match in MARKER.finditer(text):
+        key = (match["name"], match["table"])
+        if match["kind"] == "begin":
+            if opened is not None:
+                problem(opened, f"begin marker at line {line(opened)} has no end marker")
+            opened = match
+            continue
+        if opened is None or (opened["name"], opened["table"]) != key:
+            if opened is not None:
+                problem(opened, f"begin marker at line {line(opened)} has no end marker")
+            problem(match, f"end marker at line {line(match)} has no begin marker")
+            opened = None
+            continue
+        if key in seen:
+            problem(opened, f"block at line {line(opened)} is given twice in this file")
+        seen.add(key)
+        opened = None
+    if opened is not None:
+        problem(opened, f"begin marker at line {line(opened)} has no end marker")
+    return problems
+
+
 def default_markdown_files(root: Path) -> list[Path]:
     """README.md and docs/*.md under `root` (those that exist)."""
     files = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
@@ -178,6 +227,10 @@ def render_files(
     problems: list[BlockProblem] = []
     for path in paths:
         text = path.read_text()
+        broken = marker_problems(text, path)
+        if broken:  # not rewritten: a block's extent is not known
+            problems += broken
+            continue
         rendered, found = render_text(text, path, results, label)
         if check:
             problems += found
@@ -208,7 +261,11 @@ def render_repository(
     problems = render_files(files, results_dir, check=check, results_dir_label=label)
     drawn: list[Path] = []
     if figures and not check:
-        for folder in sorted(path for path in results_dir.iterdir() if path.is_dir()):
+        for folder in sorted(
+            path
+            for path in results_dir.iterdir()
+            if path.is_dir() and RESULT_NAME.fullmatch(path.name)
+        ):
             drawn += draw_result_figures(folder)
     return files, problems, drawn
 
@@ -256,6 +313,71 @@ def add_result(run_dir: Path, target: Path) -> list[Path]:
             cv2.imwrite(str(still), last_video_frame(video))
             copied.append(still)
     return copied
+
+
+def check_result_name(name: str) -> str:
+    """`name` when it is a plain results folder name (RESULT_NAME), else ValueError."""
+    if not RESULT_NAME.fullmatch(name):
+        raise ValueError(
+            f"results name {name!r}: a plain folder name of letters, digits and _ . - (not "
+            "starting with a dot), which <results_dir>/NAME/ and results:NAME:<table> both spell"
+        )
+    return name
+
+
+def check_run_complete(run_dir: Path, finished_scenes: list[str] | None = None) -> None:
+    """ValueError unless a `python train.py` run folder holds what its summary.json lists:
+    every scene's folder and, where given, the run's saved progress' finished scenes."""
+    summary_path = run_dir / "summary.json"
+    if not summary_path.is_file():
+        return
+    scenes = json.loads(summary_path.read_text()).get("scenes")
+    if not isinstance(scenes, list):
+        raise ValueError(f"{summary_path}: no list of scenes")
+    names = [str(row["scene"]) for row in scenes]
+    for name in names:
+        if not (run_dir / "scenes" / name).is_dir():
+            raise ValueError(
+                f"{summary_path} lists scene {name}, but {run_dir / 'scenes' / name} is missing"
+            )
+    if finished_scenes is not None and list(finished_scenes) != names:
+        raise ValueError(
+            f"{summary_path} lists {len(names)} scene(s), the run's saved progress "
+            f"{len(finished_scenes)} finished ({', '.join(finished_scenes) or 'none'}): the "
+            "summary does not match the run (resume the run to finish it)"
+        )
+
+
+def publish_result(
+    run_dir: Path, results_dir: Path, name: str, finished_scenes: list[str] | None = None
+) -> tuple[Path, list[Path], list[Path]]:
+    """`cslam results add`: the run's result files (add_result) and figures
+    (draw_result_figures) in `<results_dir>/<name>/`, replacing what was there only once all of
+    them are written. Returns the folder, the copied files and the figures (their final paths).
+    finished_scenes: the run's saved progress (state/progress.json), where it has one. Raises
+    ValueError for a name that is not a plain one or a run that is incomplete (check_run_complete;
+    nothing is written then) and FileNotFoundError for a folder without results."""
+    check_result_name(name)
+    check_run_complete(run_dir, finished_scenes)
+    target = results_dir / name
+    results_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{name}.adding-", dir=results_dir))
+    try:
+        copied = add_result(run_dir, staging)
+        drawn = draw_result_figures(staging)
+        replaced = target.with_name(f".{name}.replaced-{os.getpid()}")
+        if target.exists():
+            target.rename(replaced)
+        staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    shutil.rmtree(replaced, ignore_errors=True)
+
+    def final(paths: list[Path]) -> list[Path]:
+        return [target / path.relative_to(staging) for path in paths]
+
+    return target, final(copied), final(drawn)
 
 
 def draw_result_figures(folder: Path) -> list[Path]:
