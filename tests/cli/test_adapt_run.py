@@ -94,6 +94,67 @@ def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path):
     assert (uninterrupted / "scenes/01_env1_toy_01/frames.csv").is_file()
 
 
+class _Killed(BaseException):
+    """A kill injected at a write boundary of a scene's end."""
+
+
+def _without_timings(summary: dict) -> dict:
+    """summary.json's scenes and depth-forgetting rows without the measured times."""
+
+    def untimed(row: dict) -> dict:
+        return {k: v for k, v in row.items() if "seconds" not in k}
+
+    forgetting = summary.get("depth_forgetting") or {}
+    return {
+        "scenes": [untimed(row) for row in summary["scenes"]],
+        "depth_forgetting": [untimed(row) for row in forgetting.get("rows", [])],
+    }
+
+
+@pytest.mark.parametrize("kill", ["before_state_save", "after_state_save"])
+def test_a_kill_at_the_end_of_a_scene_resumes_to_the_uninterrupted_summary(
+    tmp_path: Path, monkeypatch, kill
+):
+    """Killed around the last scene's state save (before it: the scene runs again; after it:
+    not), the resumed run's summary.json equals the uninterrupted run's (times aside)."""
+    import continual_slam.deploy.stream as stream
+
+    def config():
+        cfg = _config(TWO_SCENES + ["strategy=general"])
+        with open_dict(cfg):  # held-out depth: its rows resume from summary.json
+            cfg.stream.heldout_scenes = [
+                {**cfg.dataset, "num_frames": 3, "environment": "env0", "seed": 900}
+            ]
+        return cfg
+
+    run_adaptation(config(), tmp_path / "full")
+    save = stream.save_run_state
+
+    def killed_at_the_last_scene(state_dir, strategy_state, progress):
+        last = len(progress.completed_scenes) == 2
+        if last and kill == "before_state_save":
+            raise _Killed
+        save(state_dir, strategy_state, progress)
+        if last:
+            raise _Killed
+
+    monkeypatch.setattr(stream, "save_run_state", killed_at_the_last_scene)
+    run_dir = tmp_path / "killed"
+    with pytest.raises(_Killed):
+        run_adaptation(config(), run_dir)
+    monkeypatch.undo()
+    run_adaptation(config(), run_dir)
+    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    resumed = json.loads((run_dir / "summary.json").read_text())
+    assert [row["scene"] for row in resumed["scenes"]] == ["00_env0_toy_00", "01_env1_toy_01"]
+    assert len(resumed["depth_forgetting"]["rows"]) == 3  # start and each scene, once
+    assert _without_timings(resumed) == _without_timings(full)
+    for name in ("00_env0_toy_00", "01_env1_toy_01"):
+        assert (run_dir / "scenes" / name / "trajectory.txt").read_bytes() == (
+            tmp_path / "full" / "scenes" / name / "trajectory.txt"
+        ).read_bytes()
+
+
 def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
     run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,)), tmp_path)
     with pytest.raises(ValueError, match="use a new run folder"):

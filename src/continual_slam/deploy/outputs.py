@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -36,22 +37,45 @@ from continual_slam.slam import SceneGroundTruth
 
 
 class RunWriter:
-    """Writes a run folder; `summary` holds one row per finished scene (read back on resume).
-    `figures`: draw trajectory.png, diagnostics.png and summary.png."""
+    """Writes a run folder; `summary` holds one row per finished scene. `figures`: draw
+    trajectory.png, diagnostics.png and summary.png.
+
+    On resume (`completed_scenes`: the saved progress' finished scenes) the rows are read back
+    from those scenes' own metrics.json, and the depth-forgetting rows from summary.json are kept
+    for them alone: summary.json is written before the state that finishes a scene, so a run
+    killed in between lists a scene the state did not finish, which is dropped here and run
+    again, and never lacks one the state finished."""
 
     def __init__(
-        self, output_dir: Path, loggers: list[Logger] | None = None, figures: bool = True
+        self,
+        output_dir: Path,
+        loggers: list[Logger] | None = None,
+        figures: bool = True,
+        completed_scenes: Sequence[str] = (),
     ) -> None:
         self.output_dir = Path(output_dir)
         self.loggers = list(loggers or [])
         self.figures = figures
+        self.summary: list[dict] = [self._finished_row(name) for name in completed_scenes]
         path = self.output_dir / "summary.json"
         saved = json.loads(path.read_text()) if path.exists() else {}
-        self.summary: list[dict] = saved.get("scenes", [])
-        #: the depth-forgetting rows written so far (`DepthForgetting.rows`), for a resume
-        self.depth_forgetting_rows: list[dict] = (saved.get("depth_forgetting") or {}).get(
-            "rows", []
-        )
+        kept = {"start", *completed_scenes}
+        #: the depth-forgetting rows so far (`DepthForgetting.rows`), for a resume
+        self.depth_forgetting_rows: list[dict] = [
+            row
+            for row in (saved.get("depth_forgetting") or {}).get("rows", [])
+            if row.get("after") in kept
+        ]
+
+    def _finished_row(self, folder_name: str) -> dict:
+        """A finished scene's summary row, from its metrics.json."""
+        path = self.output_dir / "scenes" / folder_name / "metrics.json"
+        if not path.is_file():
+            raise ValueError(
+                f"{path} is missing, but the run's saved progress lists scene {folder_name} as "
+                "finished: the run folder is damaged"
+            )
+        return {"scene": folder_name, **json.loads(path.read_text())}
 
     def write_scene(
         self, folder_name: str, module: OnlineAdaptationModule, scene, wall_s: float, step: int

@@ -182,9 +182,14 @@ class ContinualSLAM:
         self.deployment = deployment
         self.output_dir = Path(output_dir)
         self.state_dir = self.output_dir / "state"
-        self.writer = RunWriter(self.output_dir, deployment.loggers, deployment.figures)
         self.progress = restore_run_state(
             deployment.strategy, self.state_dir, init_state, deployment.start_step
+        )
+        self.writer = RunWriter(
+            self.output_dir,
+            deployment.loggers,
+            deployment.figures,
+            self.progress.completed_scenes,
         )
         self._scene: LiveScene | None = None
         self._frames: _HandedOverFrames | None = None
@@ -320,13 +325,14 @@ class ContinualSLAM:
         folder_name = scene_folder_name(index, scene)
         step = self.progress.logger_step + module.frames_total
         metrics = self.writer.write_scene(folder_name, module, scene, self._wall_s, step)
+        # the summary before the state, as run_stream (RunWriter says why)
+        self.writer.write_summary(None, self._wall_s)
         self.progress.completed_scenes.append(folder_name)
         self.progress.logger_step = step
         strategy = self.deployment.strategy
         save_run_state(self.state_dir, strategy.state_dict(), self.progress)
         if strategy.buffer is not None:
             strategy.buffer.purge()
-        self.writer.write_summary(None, self._wall_s)
         return metrics
 
     def close(self) -> None:

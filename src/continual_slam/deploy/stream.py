@@ -167,7 +167,9 @@ def run_stream(
         )
     if deployment.trainer is None:
         deployment = replace(deployment, trainer=cpu_trainer(output_dir, deployment.loggers))
-    writer = RunWriter(output_dir, deployment.loggers, deployment.figures)
+    writer = RunWriter(
+        output_dir, deployment.loggers, deployment.figures, progress.completed_scenes
+    )
     forgetting = None
     if heldout_scenes:
         heldout = load_heldout_frames(heldout_scenes, deployment.depth.heldout_frames)
@@ -226,13 +228,14 @@ def run_stream(
         writer.write_scene(folder_name, module, scene, wall_s, step)
         if forgetting is not None:
             forgetting.add_row(folder_name, [str(scene.environment)], strategy)
+        # the summary before the state: a kill in between runs the scene again (RunWriter)
+        writer.write_summary(command, time.perf_counter() - call_started, forgetting)
         progress.completed_scenes.append(folder_name)
         progress.logger_step = step
         save_run_state(state_dir, strategy.state_dict(), progress)
         remove_scene_checkpoint(state_dir)
         if strategy.buffer is not None:
             strategy.buffer.purge()
-        writer.write_summary(command, time.perf_counter() - call_started, forgetting)
         if options.release_heap_after_scene:
             release_free_heap()
     writer.finish(forgetting)
