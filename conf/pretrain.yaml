@@ -50,6 +50,9 @@ trainer:
   max_epochs: 25
 
 hydra:
+  callbacks:
+    run_folder_lock:          # one process per run folder (continual_slam.run_lock)
+      _target_: continual_slam.cli.hydra_callbacks.RunFolderLock
   run:
     dir: outputs/pretrain/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -82,6 +82,9 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
   cache_dir: null           # null: $XDG_CACHE_HOME/continual_slam/pretrained
 
 hydra:
+  callbacks:
+    run_folder_lock:          # one process per run folder (continual_slam.run_lock)
+      _target_: continual_slam.cli.hydra_callbacks.RunFolderLock
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import io
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,23 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 error.errno, f"no space left on the device writing {path}: {kept}"
             ) from error
         raise
+
+
+#: atomic_write_bytes' temporary files: ".<name>.<mkstemp's 8 characters>.tmp"
+TEMPORARY_NAME = re.compile(r"\..+\.[A-Za-z0-9_]{8}\.tmp")
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Delete the temporary files that writes killed half-way left below `folder`; returns them.
+    Only for a folder no other process writes to (its holder of continual_slam.run_lock)."""
+    stale = [
+        path
+        for path in Path(folder).rglob(".*.tmp")
+        if path.is_file() and TEMPORARY_NAME.fullmatch(path.name)
+    ]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
 
 
 def atomic_torch_save(path: str | Path, obj: Any) -> None:

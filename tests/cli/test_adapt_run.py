@@ -155,6 +155,24 @@ def test_a_kill_at_the_end_of_a_scene_resumes_to_the_uninterrupted_summary(
         ).read_bytes()
 
 
+def test_temporary_files_of_interrupted_writes_are_removed_when_the_folder_is_opened_again(
+    tmp_path: Path,
+):
+    cfg = _config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,))
+    run_adaptation(cfg, tmp_path)
+    stale = [
+        tmp_path / "state" / ".strategy.pt.k3j_x9q2.tmp",  # a kill during the state save
+        tmp_path / "scenes" / "00_env0_toy_00" / ".metrics.json.ab12cd34.tmp",
+    ]
+    kept = tmp_path / "state" / "notes.tmp"  # not one of atomic_write_bytes' names
+    for path in [*stale, kept]:
+        path.write_bytes(b"partial")
+    before = (tmp_path / "state" / "strategy.pt").read_bytes()
+    run_adaptation(cfg, tmp_path)  # resumes a finished run: nothing to do but open it
+    assert not any(path.exists() for path in stale) and kept.exists()
+    assert (tmp_path / "state" / "strategy.pt").read_bytes() == before
+
+
 def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
     run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,)), tmp_path)
     with pytest.raises(ValueError, match="use a new run folder"):

@@ -32,6 +32,7 @@ from continual_slam.deploy.pretraining import (
 from continual_slam.deploy.stream import Deployment, run_stream
 from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.run_lock import run_folder_lock
 from continual_slam.run_state import load_run_state
 from continual_slam.strategies import ContinualStrategy
 from continual_slam.strategies.addons import StrategyAddon
@@ -73,7 +74,13 @@ def build_addons(addons_cfg: DictConfig, cfg: DictConfig) -> dict[str, dict[str,
 
 def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None) -> Path:
     """Deploy over `cfg.stream.scenes`; returns the path of summary.json (see `run_stream`;
-    its wall time includes the pre-training, a resumed run counts only its last call)."""
+    its wall time includes the pre-training, a resumed run counts only its last call). Holds
+    the run folder's lock throughout (continual_slam.run_lock)."""
+    with run_folder_lock(output_dir):
+        return _run_adaptation(cfg, Path(output_dir), command)
+
+
+def _run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None) -> Path:
     started_at = time.perf_counter()
     deployment = deployment_from_config(cfg, output_dir)
     init_state = cfg.get("init_state")

@@ -65,6 +65,7 @@ from continual_slam.evaluation.protocol.replicates import (
 )
 from continual_slam.evaluation.statistics import paired_difference
 from continual_slam.provenance import git_revision
+from continual_slam.run_lock import run_folder_lock
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, STATE_FILE, saved_progress
 
 log = logging.getLogger(__name__)
@@ -567,9 +568,20 @@ def run_protocol(
     command: the command line that started it, recorded in protocol.json (with this call's
     wall time: a resumed protocol counts only the part run by its last call).
     Replicate r runs in output_dir/replicate_<r>/ (see replicates.py); the pre-trained weights
-    are shared (output_dir/pretrain/) unless protocol.replicate_pretraining is set.
+    are shared (output_dir/pretrain/) unless protocol.replicate_pretraining is set. Holds the
+    folder's lock throughout (continual_slam.run_lock).
     """
     validate_protocol_config(cfg, strategy_cfgs)
+    with run_folder_lock(output_dir):
+        return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command)
+
+
+def _run_protocol(
+    cfg: DictConfig,
+    output_dir: Path,
+    strategy_cfgs: Mapping[str, DictConfig],
+    command: str | None,
+) -> Path:
     started = time.perf_counter()
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     all_replicates = replicates(cfg)

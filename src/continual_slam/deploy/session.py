@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch.utils.data import IterableDataset
 
+from continual_slam.atomic_io import remove_stale_temporaries
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.types import Frame
 from continual_slam.deploy.outputs import RunWriter
@@ -43,6 +44,7 @@ from continual_slam.deploy.stream import (
     scene_module,
 )
 from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
+from continual_slam.run_lock import acquire_run_folder, release_run_folder
 from continual_slam.run_state import save_run_state
 from continual_slam.strategies import SceneInfo
 
@@ -182,9 +184,15 @@ class ContinualSLAM:
         self.deployment = deployment
         self.output_dir = Path(output_dir)
         self.state_dir = self.output_dir / "state"
-        self.progress = restore_run_state(
-            deployment.strategy, self.state_dir, init_state, deployment.start_step
-        )
+        acquire_run_folder(self.output_dir)  # until close() (continual_slam.run_lock)
+        try:
+            remove_stale_temporaries(self.output_dir)
+            self.progress = restore_run_state(
+                deployment.strategy, self.state_dir, init_state, deployment.start_step
+            )
+        except BaseException:
+            release_run_folder(self.output_dir)
+            raise
         self.writer = RunWriter(
             self.output_dir,
             deployment.loggers,
@@ -336,10 +344,14 @@ class ContinualSLAM:
         return metrics
 
     def close(self) -> None:
-        """End a running scene (writing it and the state) and the loggers."""
-        if self._scene is not None:
-            self.end_scene()
-        self.writer.finish()
+        """End a running scene (writing it and the state) and the loggers, and give back the
+        run folder's lock."""
+        try:
+            if self._scene is not None:
+                self.end_scene()
+            self.writer.finish()
+        finally:
+            release_run_folder(self.output_dir)
 
     def _resume(self, *value, expect_end: bool):
         """Hand `value` to the scene's loop (none: start it) and run it until it wants the next

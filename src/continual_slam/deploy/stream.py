@@ -25,6 +25,7 @@ from lightning.pytorch.loggers import Logger
 from torch.utils.data import DataLoader, IterableDataset
 
 from continual_slam.allocator import fix_mmap_threshold, release_free_heap
+from continual_slam.atomic_io import remove_stale_temporaries
 from continual_slam.deploy.console import SceneProgressBar
 from continual_slam.deploy.depth_evaluation import (
     DepthEvaluation,
@@ -38,6 +39,7 @@ from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import DepthScorer, OnlineAdaptationModule, SceneFrames
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.run_lock import run_folder_lock
 from continual_slam.run_state import (
     SCENE_CHECKPOINT_FILE,
     SceneCheckpoint,
@@ -147,9 +149,39 @@ def run_stream(
     A run folder with saved state resumes it; otherwise `init_state` (another run's state
     folder) replaces the strategy's state, and the starting state is saved. `command` is
     recorded in summary.json with the wall time since `started_at` (a time.perf_counter()
-    reading; default: this call's start, so a caller counts its own preparation in)."""
+    reading; default: this call's start, so a caller counts its own preparation in).
+
+    The call holds the run folder's lock (continual_slam.run_lock: another process on it is
+    refused) and first deletes the temporary files that writes killed half-way left there."""
     call_started = time.perf_counter() if started_at is None else started_at
     output_dir = Path(output_dir)
+    with run_folder_lock(output_dir):
+        _remove_stale_temporaries(output_dir)
+        return _run_stream(
+            deployment, scenes, output_dir, command, init_state, call_started, heldout_scenes
+        )
+
+
+def _remove_stale_temporaries(output_dir: Path) -> None:
+    stale = remove_stale_temporaries(output_dir)
+    if stale:
+        log.info(
+            "removed %d temporary file(s) that interrupted writes left in %s: %s",
+            len(stale),
+            output_dir,
+            ", ".join(str(path.relative_to(output_dir)) for path in stale),
+        )
+
+
+def _run_stream(
+    deployment: Deployment,
+    scenes: Sequence,
+    output_dir: Path,
+    command: str | None,
+    init_state: Path | None,
+    call_started: float,
+    heldout_scenes: Sequence,
+) -> Path:
     strategy, options = deployment.strategy, deployment.options
     if options.mmap_threshold_bytes is not None:
         fix_mmap_threshold(options.mmap_threshold_bytes)
