@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import functools
 import json
 from pathlib import Path
@@ -142,6 +143,33 @@ def test_bad_images_are_refused_or_skipped_and_counted(tmp_path):
     session.close()
     assert metrics["frames_unreadable"] == 1 and metrics["frames_bad_timestamp"] == 1
     assert metrics["frames_total"] == 3
+    rows = list(
+        csv.DictReader((tmp_path / "run" / "scenes" / "00_env0_live_00" / "frames.csv").open())
+    )
+    assert [row["timestamp_s"] for row in rows] == ["0.0", "0.1", "0.0"]  # the wrong-size one too
+
+
+def test_close_is_final_and_a_second_close_does_nothing(tmp_path, capsys):
+    scene = _write_folder_scene(tmp_path / "data" / "cam", seed=0, environment="env0")
+    session = ContinualSLAM(
+        _deployment(ExpertStrategy, tmp_path / "run", SYNCHRONOUS), tmp_path / "run"
+    )
+    session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH))
+    rgb = cv2.cvtColor(cv2.imread(str(scene.image_paths[0])), cv2.COLOR_BGR2RGB)
+    session.step(rgb, 0.0, 8.0)
+    session.close()  # ends the scene and prints the table
+    assert "live_00" in capsys.readouterr().out
+    files = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
+    for later in (
+        lambda: session.start_scene("env0", scene.K.numpy(), (HEIGHT, WIDTH)),
+        lambda: session.step(rgb, 0.1, 8.0),
+        session.end_scene,
+    ):
+        with pytest.raises(RuntimeError, match="is closed"):
+            later()
+    session.close()
+    assert capsys.readouterr().out == ""  # the second close prints nothing
+    assert {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()} == files
 
 
 class _FailsOnThirdFrame(ExpertStrategy):

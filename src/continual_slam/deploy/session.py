@@ -123,6 +123,7 @@ class LiveScene:
                 index,
                 f"image {index} is {image.shape[1]}x{image.shape[0]}, the scene's images are "
                 f"{self.fit.native_size[1]}x{self.fit.native_size[0]}",
+                float(timestamp_s),
             )
         self.recorded_times_s.append(float(timestamp_s))
         rgb = self.fit.image(image.astype(np.float32) / np.float32(255.0))
@@ -206,6 +207,7 @@ class ContinualSLAM:
         self._wall_s = 0.0
         self._frame_count = 0
         self._loops = 0
+        self._closed = False
 
     @classmethod
     def from_config(
@@ -250,6 +252,7 @@ class ContinualSLAM:
         or "crop", as the datasets' loaders); name: the scene's (default `live_NN`);
         ground_truth_T_world_cam: (N, 4, 4) poses of the frames to come, when known (a
         recorded video's), for the scene's metrics; max_frames: the most frames it may take."""
+        self._check_open()
         if self._scene is not None:
             raise RuntimeError(f"scene {self._scene.scene_name!r} is still running: end_scene()")
         index = len(self.progress.completed_scenes)
@@ -291,6 +294,7 @@ class ContinualSLAM:
     ) -> StepResult:
         """Process one (H, W, 3) uint8 RGB image taken at `timestamp_s` (s) while the robot moved
         at `speed_mps` (None: no reading; the last valid one is used, and counted)."""
+        self._check_open()
         if self._scene is None:
             raise RuntimeError("no scene is running: start_scene() first")
         started = time.perf_counter()
@@ -324,6 +328,7 @@ class ContinualSLAM:
     def end_scene(self) -> dict:
         """Finish the scene: its folder (trajectory, metrics, diagnostics), summary.json and the
         state theta_i; returns the scene's metrics."""
+        self._check_open()
         if self._scene is None:
             raise RuntimeError("no scene is running")
         self._wall_s = self._resume(_END_OF_SCENE, expect_end=True)
@@ -345,13 +350,24 @@ class ContinualSLAM:
 
     def close(self) -> None:
         """End a running scene (writing it and the state) and the loggers, and give back the
-        run folder's lock."""
+        run folder's lock. Final: later start_scene, step and end_scene raise; a second close
+        does nothing."""
+        if self._closed:
+            return
         try:
             if self._scene is not None:
                 self.end_scene()
             self.writer.finish()
         finally:
+            self._closed = True
             release_run_folder(self.output_dir)
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(
+                f"the session on {self.output_dir} is closed: open a new one on the folder to "
+                "continue its run"
+            )
 
     def _resume(self, *value, expect_end: bool):
         """Hand `value` to the scene's loop (none: start it) and run it until it wants the next

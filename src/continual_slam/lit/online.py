@@ -37,10 +37,12 @@ truth (None where the frame has none)."""
 
 @dataclass  # not frozen: Lightning moves batches with apply_to_collection
 class UnreadableFrame:
-    """Stands in for a frame whose image could not be decoded (skipped, warned and counted)."""
+    """Stands in for a frame whose image could not be decoded (skipped, warned and counted);
+    timestamp_s (s): when it was taken, where known (frames.csv keeps it)."""
 
     index: int
     reason: str
+    timestamp_s: float | None = None
 
 
 @dataclass
@@ -90,10 +92,16 @@ class SceneFrames(IterableDataset):
                 yield self.scene[index]
             except CorruptImageError as error:
                 log.warning("skipping frame %d: %s", index, error)
-                yield UnreadableFrame(index, str(error))
+                yield UnreadableFrame(index, str(error), _time_of(self.scene, index))
 
     def __len__(self) -> int:
         return len(self.scene) - self.first_index
+
+
+def _time_of(scene, index: int) -> float | None:
+    """The scene's `times_s[index]` (s), None where it has no times."""
+    times_s = getattr(scene, "times_s", None)
+    return None if times_s is None else float(times_s[index])
 
 
 class OnlineAdaptationModule(L.LightningModule):
@@ -271,6 +279,7 @@ class OnlineAdaptationModule(L.LightningModule):
         if isinstance(frame, UnreadableFrame):
             self.unreadable_frames.append(frame.index)
             record.skip_reason = "unreadable"
+            record.timestamp_s = frame.timestamp_s
             return None
         record.timestamp_s, record.speed_mps = float(frame.timestamp_s), float(frame.speed_mps)
         frame = self.input_guard.admit(frame)
