@@ -36,7 +36,12 @@ def test_one_row_per_run_then_the_mean_and_the_targets(tmp_path):
     assert table["rows"][0][2:5] == ["8.0", "2.0", "0.25"]  # % of the path, closed / odometry
     assert table["rows"][2][2] == "7.0 ± 1.4"
     targets = table["notes"][1]
-    assert "(met), loop closure at least halves it (met) to at most 3 % (met)" in targets
+    assert targets == (
+        "Targets: odometry ATE at most 10 % of the path (mean: met; 2 of 2 runs), loop closure "
+        "at least halves it (mean: met; 1 of 2 runs), to at most 3 % of the path (mean: met; "
+        "1 of 2 runs), loop precision 1.0 (mean: met; 2 of 2 runs), the map's F-score at 0.5 m "
+        "higher after closure (mean: met; 2 of 2 runs)."
+    )
     markdown = CommittedResult("table.json", table).tables()["table"].to_markdown()
     assert "| 00_loop_b | 200.0 | 6.0 | 4.0 | 0.67 |" in markdown
 

@@ -3,7 +3,7 @@
 Each run folder holds one `python train.py experiment=loop` run (one scene, slam=gtsam) whose
 summary.json row gives the odometry's and the optimised path's ATE, the loops' precision and
 recall against the true revisits and the map's F-score at 0.5 m with and without the loops.
-The notes hold the issue's targets, checked against the mean.
+The notes hold the demonstration's targets (TARGETS), checked on the mean and run by run.
 """
 
 from __future__ import annotations
@@ -27,6 +27,45 @@ COLUMNS = (
     ("Map F@0.5 m, odometry", ".2f", lambda m: m.get("map_odometry_fscore_50cm")),
     ("Map F@0.5 m, closed", ".2f", lambda m: m.get("map_fscore_50cm")),
 )
+
+
+HEADERS = tuple(header for header, _, _ in COLUMNS)
+
+#: what experiment=loop should show: (description, value of a row by header, bound, sense)
+TARGETS = (
+    (
+        "odometry ATE at most 10 % of the path",
+        lambda m: m["ATE odometry (% of path)"],
+        10.0,
+        "at most",
+    ),
+    ("loop closure at least halves it", lambda m: m["ATE closed / odometry"], 0.5, "at most"),
+    ("to at most 3 % of the path", lambda m: m["ATE closed (% of path)"], 3.0, "at most"),
+    ("loop precision 1.0", lambda m: m["Loop precision"], 1.0, "at least"),
+    (
+        "the map's F-score at 0.5 m higher after closure",
+        lambda m: _difference(m["Map F@0.5 m, closed"], m["Map F@0.5 m, odometry"]),
+        0.0,
+        "above",
+    ),
+)
+
+
+def _targets_note(rows: list[dict], mean: dict) -> str:
+    """Each target's verdict on the mean and how many runs meet it."""
+    parts = []
+    for description, value, bound, sense in TARGETS:
+        verdict = _meets(value(mean), bound, sense)
+        met = sum(_meets(value(row), bound, sense) == "met" for row in rows)
+        parts.append(f"{description} (mean: {verdict}; {met} of {len(rows)} runs)")
+    return "Targets: " + ", ".join(parts) + "."
+
+
+def _meets(value: float | None, bound: float, sense: str) -> str:
+    if value is None:
+        return "not measured"
+    holds = {"at most": value <= bound, "at least": value >= bound, "above": value > bound}
+    return "met" if holds[sense] else "not met"
 
 
 def _percent(ate_m: float | None, metrics: dict) -> float | None:
@@ -61,30 +100,19 @@ def loop_closure_table(runs: Sequence[Path]) -> dict:
             ),
         ]
     )
-    mean = {header: s.mean for (header, _, _), s in zip(COLUMNS, means, strict=True)}
     return {
         "title": "Loop closure over replicates",
-        "columns": ["Run (scene)", *(header for header, _, _ in COLUMNS)],
+        "columns": ["Run (scene)", *HEADERS],
         "rows": rows,
         "notes": [
             f"{len(runs)} runs (replicates: other scene instances and seeds); ATE unaligned, as "
             "the method is metric. Loop precision: accepted loops within 2 m and 15 deg by the "
             "ground truth; revisits recalled: passes through an earlier place with a true "
             "accepted loop.",
-            "Targets (issue 31), on the mean: odometry ATE at most 10 % of the path "
-            f"({_met(mean['ATE odometry (% of path)'], 10.0, below=True)}), loop closure at "
-            "least halves it "
-            f"({_met(mean['ATE closed / odometry'], 0.5, below=True)}) to at most 3 % "
-            f"({_met(mean['ATE closed (% of path)'], 3.0, below=True)}), precision 1.0 "
-            f"({_met(mean['Loop precision'], 1.0, below=False)}), the map's F-score at 0.5 m "
-            "higher after closure ("
-            + _met(
-                _difference(mean["Map F@0.5 m, closed"], mean["Map F@0.5 m, odometry"]),
-                0.0,
-                below=False,
-                strict=True,
-            )
-            + ").",
+            _targets_note(
+                [dict(zip(HEADERS, cells, strict=True)) for cells in values],
+                dict(zip(HEADERS, (m.mean for m in means), strict=True)),
+            ),
         ],
     }
 
@@ -96,11 +124,3 @@ def _text(value: float | None, fmt: str) -> str:
 
 def _difference(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None else a - b
-
-
-def _met(value: float | None, bound: float, below: bool, strict: bool = False) -> str:
-    if value is None:
-        return "not measured"
-    if strict:
-        return "met" if (value < bound if below else value > bound) else "not met"
-    return "met" if (value <= bound if below else value >= bound) else "not met"
