@@ -30,7 +30,6 @@ import numpy as np
 import torch
 from torch.utils.data import IterableDataset
 
-from continual_slam.atomic_io import remove_stale_temporaries
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.types import Frame
 from continual_slam.deploy.outputs import RunWriter
@@ -39,6 +38,7 @@ from continual_slam.deploy.stream import (
     cpu_trainer,
     fit_scene,
     overlay_callbacks,
+    remove_interrupted_writes,
     restore_run_state,
     scene_folder_name,
     scene_module,
@@ -187,7 +187,7 @@ class ContinualSLAM:
         self.state_dir = self.output_dir / "state"
         acquire_run_folder(self.output_dir)  # until close() (continual_slam.run_lock)
         try:
-            remove_stale_temporaries(self.output_dir)
+            remove_interrupted_writes(self.output_dir)
             self.progress = restore_run_state(
                 deployment.strategy, self.state_dir, init_state, deployment.start_step
             )

@@ -156,13 +156,15 @@ def run_stream(
     call_started = time.perf_counter() if started_at is None else started_at
     output_dir = Path(output_dir)
     with run_folder_lock(output_dir):
-        _remove_stale_temporaries(output_dir)
+        remove_interrupted_writes(output_dir)
         return _run_stream(
             deployment, scenes, output_dir, command, init_state, call_started, heldout_scenes
         )
 
 
-def _remove_stale_temporaries(output_dir: Path) -> None:
+def remove_interrupted_writes(output_dir: Path) -> None:
+    """Delete (and log) the temporary files that writes killed half-way left in a run folder;
+    only while holding its lock (continual_slam.run_lock)."""
     stale = remove_stale_temporaries(output_dir)
     if stale:
         log.info(
