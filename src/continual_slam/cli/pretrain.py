@@ -26,7 +26,8 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
 
     With `resume: true` a run whose folder holds `checkpoints/last.ckpt` (the newest epoch's)
     continues from it, as the uninterrupted run would have (PretrainModule's checkpoints carry
-    the random states); without a checkpoint it starts from the beginning.
+    the random states); without a checkpoint it starts from the beginning. The checkpoint is
+    read with `weights_only=True` (a file holding pickled code is refused by name).
 
     Under DDP (`trainer.strategy=ddp`) every rank runs this function: Lightning re-launches
     train.py for a node's further ranks in rank zero's Hydra folder (srun or torchrun start them
@@ -79,6 +80,7 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         train_dataloaders=train_loader,
         val_dataloaders=val_loader,
         ckpt_path=_resume_checkpoint(cfg, checkpoint.dirpath),
+        weights_only=True,  # tensors and plain types only, whatever torch's default
     )
     weights_path = output_dir / "weights.pt"
     if trainer.is_global_zero:  # DDP keeps parameters equal (BatchNorm statistics: rank 0's)
@@ -107,5 +109,19 @@ def _resume_checkpoint(cfg: DictConfig, checkpoint_dir: str | Path) -> Path | No
     if not last.exists():
         log.info("resume: no checkpoint %s yet, pre-training from the start", last)
         return None
+    _check_weights_only(last)
     log.info("resuming pre-training from %s", last.resolve())
     return last
+
+
+def _check_weights_only(path: Path) -> None:
+    """Raise ValueError naming `path` unless it reads with `weights_only=True` (no pickled code
+    runs, whatever TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD says): Lightning's own refusal would not
+    name the file."""
+    try:
+        torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # torch raises several types for foreign or truncated files
+        raise ValueError(
+            f"resume: {path.resolve()} cannot be read as a weights-only checkpoint (pickled code "
+            f"or a truncated file; delete it to pre-train from the start): {error}"
+        ) from error
