@@ -16,6 +16,9 @@ defaults:
 task: adapt
 seed: 0
 init_state: null            # start from another run's state/ folder instead of model.weights
+resume: auto                # a run folder with saved state continues only with the settings it
+                            # was made with (state/fingerprint.json; others are refused, naming
+                            # the keys); force: continue it with these settings all the same
 checks: {}                  # pipeline checks: {metrics.json key: minimum}; the run fails unless
                             # some scene reaches each (experiment=smoke_slam: a loop, a map)
 

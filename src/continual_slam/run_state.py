@@ -35,9 +35,27 @@ def save_run_state(state_dir: Path, strategy_state: dict, progress: StreamProgre
     atomic_torch_save(
         state_dir / STATE_FILE, {"strategy": strategy_state, "progress": asdict(progress)}
     )
+    save_progress_file(state_dir, progress)
+
+
+def save_progress_file(state_dir: Path, progress: StreamProgress) -> None:
+    """progress.json alone: written after strategy.pt, and again on resume where a kill
+    between the two left it behind (`sync_progress_file`)."""
     atomic_write_bytes(
-        state_dir / PROGRESS_FILE, (json.dumps(asdict(progress), indent=2) + "\n").encode()
+        Path(state_dir) / PROGRESS_FILE, (json.dumps(asdict(progress), indent=2) + "\n").encode()
     )
+
+
+def sync_progress_file(state_dir: Path, progress: StreamProgress) -> bool:
+    """Rewrite progress.json when it disagrees with `progress` (strategy.pt's); returns
+    whether it did."""
+    try:
+        stale = saved_progress(state_dir) != progress
+    except ValueError:  # unreadable: rewritten from the state file
+        stale = True
+    if stale:
+        save_progress_file(state_dir, progress)
+    return stale
 
 
 def saved_progress(state_dir: Path) -> StreamProgress | None:

@@ -74,11 +74,26 @@ def test_two_scene_stream_writes_outputs_and_state(tmp_path: Path):
     assert len(strategy_state["buffer"]["entries"]) == 2 * 4  # every adapted online triplet
 
 
-def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path):
+class _Killed(BaseException):
+    """A kill injected at a write boundary of a scene's end."""
+
+
+def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path, monkeypatch):
+    import continual_slam.deploy.stream as stream
+
     uninterrupted = tmp_path / "full"
     run_adaptation(_config(TWO_SCENES + ["strategy=general"]), uninterrupted)
+    save = stream.save_run_state
+
+    def killed_after_the_first_scene(state_dir, strategy_state, progress):
+        save(state_dir, strategy_state, progress)
+        raise _Killed
+
+    monkeypatch.setattr(stream, "save_run_state", killed_after_the_first_scene)
     interrupted = tmp_path / "interrupted"
-    run_adaptation(_config(TWO_SCENES + ["strategy=general"], scene_seeds=(0,)), interrupted)
+    with pytest.raises(_Killed):
+        run_adaptation(_config(TWO_SCENES + ["strategy=general"]), interrupted)
+    monkeypatch.undo()
     resumed_summary = run_adaptation(_config(TWO_SCENES + ["strategy=general"]), interrupted)
     assert len(json.loads(resumed_summary.read_text())["scenes"]) == 2
     full_state, _ = load_run_state(uninterrupted / "state")
@@ -94,10 +109,6 @@ def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path):
     assert (uninterrupted / "scenes/01_env1_toy_01/frames.csv").is_file()
 
 
-class _Killed(BaseException):
-    """A kill injected at a write boundary of a scene's end."""
-
-
 def _without_timings(summary: dict) -> dict:
     """summary.json's scenes and depth-forgetting rows without the measured times."""
 
@@ -111,48 +122,120 @@ def _without_timings(summary: dict) -> dict:
     }
 
 
-@pytest.mark.parametrize("kill", ["before_state_save", "after_state_save"])
-def test_a_kill_at_the_end_of_a_scene_resumes_to_the_uninterrupted_summary(
+def _run_files(run_dir: Path) -> dict[str, object]:
+    """Every file a run wrote, by relative path: JSON and CSV without measured times, others
+    as bytes (the lock file, logs and temporary files left out)."""
+    files = {}
+    for path in sorted(run_dir.rglob("*")):
+        name = str(path.relative_to(run_dir))
+        if not path.is_file() or path.name in (".lock", "train.log") or path.suffix == ".tmp":
+            continue
+        if path.suffix == ".json":
+            content = json.loads(path.read_text())
+            if name == "summary.json":
+                content = _without_timings(content)
+            elif isinstance(content, dict):
+                content = {k: v for k, v in content.items() if "seconds" not in k}
+            files[name] = content
+        elif path.suffix == ".csv":
+            rows = list(csv.reader(path.read_text().splitlines()))
+            kept = [i for i, column in enumerate(rows[0]) if "seconds" not in column]
+            files[name] = [[row[i] for i in kept] for row in rows]
+        else:
+            files[name] = path.read_bytes()
+    return files
+
+
+def _config_with_heldout_depth():
+    cfg = _config(TWO_SCENES + ["strategy=general"])
+    with open_dict(cfg):  # held-out depth: its rows resume from summary.json
+        cfg.stream.heldout_scenes = [
+            {**cfg.dataset, "num_frames": 3, "environment": "env0", "seed": 900}
+        ]
+    return cfg
+
+
+@pytest.mark.parametrize("kill", ["before_state_save", "before_progress_file", "after_both"])
+def test_a_kill_around_the_last_state_save_resumes_to_the_uninterrupted_files(
     tmp_path: Path, monkeypatch, kill
 ):
-    """Killed around the last scene's state save (before it: the scene runs again; after it:
-    not), the resumed run's summary.json equals the uninterrupted run's (times aside)."""
-    import continual_slam.deploy.stream as stream
+    """Killed before the last scene's strategy.pt (the scene runs again), between it and
+    progress.json, or after both, the resumed run's files equal the uninterrupted run's
+    (times aside); the slow test below kills before every write of the scene's end."""
+    import continual_slam.run_state as run_state
 
-    def config():
-        cfg = _config(TWO_SCENES + ["strategy=general"])
-        with open_dict(cfg):  # held-out depth: its rows resume from summary.json
-            cfg.stream.heldout_scenes = [
-                {**cfg.dataset, "num_frames": 3, "environment": "env0", "seed": 900}
-            ]
-        return cfg
+    run_adaptation(_config_with_heldout_depth(), tmp_path / "full")
+    save_state, save_progress = run_state.atomic_torch_save, run_state.save_progress_file
 
-    run_adaptation(config(), tmp_path / "full")
-    save = stream.save_run_state
-
-    def killed_at_the_last_scene(state_dir, strategy_state, progress):
-        last = len(progress.completed_scenes) == 2
-        if last and kill == "before_state_save":
+    def state_file(path, obj):
+        if kill == "before_state_save" and len(obj["progress"]["completed_scenes"]) == 2:
             raise _Killed
-        save(state_dir, strategy_state, progress)
-        if last:
-            raise _Killed
+        save_state(path, obj)
 
-    monkeypatch.setattr(stream, "save_run_state", killed_at_the_last_scene)
+    def progress_file(state_dir, progress):
+        if len(progress.completed_scenes) == 2 and kill != "before_state_save":
+            if kill == "before_progress_file":
+                raise _Killed
+            save_progress(state_dir, progress)
+            raise _Killed
+        save_progress(state_dir, progress)
+
+    monkeypatch.setattr(run_state, "atomic_torch_save", state_file)
+    monkeypatch.setattr(run_state, "save_progress_file", progress_file)
     run_dir = tmp_path / "killed"
     with pytest.raises(_Killed):
-        run_adaptation(config(), run_dir)
+        run_adaptation(_config_with_heldout_depth(), run_dir)
     monkeypatch.undo()
-    run_adaptation(config(), run_dir)
-    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    run_adaptation(_config_with_heldout_depth(), run_dir)
+    assert _run_files(run_dir) == _run_files(tmp_path / "full")
     resumed = json.loads((run_dir / "summary.json").read_text())
-    assert [row["scene"] for row in resumed["scenes"]] == ["00_env0_toy_00", "01_env1_toy_01"]
     assert len(resumed["depth_forgetting"]["rows"]) == 3  # start and each scene, once
-    assert _without_timings(resumed) == _without_timings(full)
-    for name in ("00_env0_toy_00", "01_env1_toy_01"):
-        assert (run_dir / "scenes" / name / "trajectory.txt").read_bytes() == (
-            tmp_path / "full" / "scenes" / name / "trajectory.txt"
-        ).read_bytes()
+
+
+@pytest.mark.slow
+def test_a_kill_at_every_write_of_a_scene_end_resumes_to_the_uninterrupted_files(
+    tmp_path: Path, monkeypatch
+):
+    """Killed before each file that the last scene's end writes (each write is a rename of a
+    finished temporary file: `os.replace` is the boundary), the resumed run's files equal the
+    uninterrupted run's, summary.json and the state included (times aside)."""
+    import os
+
+    config = _config_with_heldout_depth
+
+    replace = os.replace
+    written: list[str] = []
+
+    def recording(source, target, *args, **kwargs):
+        if str(target).startswith(str(full)):
+            written.append(str(target))
+        return replace(source, target, *args, **kwargs)
+
+    full = tmp_path / "full"
+    monkeypatch.setattr(os, "replace", recording)
+    run_adaptation(config(), full)
+    monkeypatch.undo()
+    last_scene = str(full / "scenes" / "01_env1_toy_01")
+    first = next(i for i, target in enumerate(written) if target.startswith(last_scene))
+    boundaries = [Path(target).relative_to(full) for target in written[first:]]
+    assert Path("summary.json") in boundaries and Path("state/strategy.pt") in boundaries
+    expected = _run_files(full)
+
+    for kill_at, target in enumerate(boundaries, start=first):
+        run_dir = tmp_path / f"killed_before_{kill_at}"
+        count = iter(range(10**6))
+
+        def killed(source, destination, *args, kill_at=kill_at, run_dir=run_dir, count=count):
+            if str(destination).startswith(str(run_dir)) and next(count) == kill_at:
+                raise _Killed
+            return replace(source, destination, *args)
+
+        monkeypatch.setattr(os, "replace", killed)
+        with pytest.raises(_Killed):
+            run_adaptation(config(), run_dir)
+        monkeypatch.undo()
+        run_adaptation(config(), run_dir)
+        assert _run_files(run_dir) == expected, f"killed before writing {target}"
 
 
 def test_temporary_files_of_interrupted_writes_are_removed_when_the_folder_is_opened_again(
@@ -175,8 +258,13 @@ def test_temporary_files_of_interrupted_writes_are_removed_when_the_folder_is_op
 
 def test_resuming_with_a_different_stream_is_refused(tmp_path: Path):
     run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(0,)), tmp_path)
-    with pytest.raises(ValueError, match="use a new run folder"):
+    with pytest.raises(ValueError, match=r"other settings: stream\.scenes\.0\.environment"):
         run_adaptation(_config(TWO_SCENES + ["strategy=fixed"], scene_seeds=(5,)), tmp_path)
+    # forced, the stream's own check still refuses another scene at a finished position
+    with pytest.raises(ValueError, match="use a new run folder"):
+        run_adaptation(
+            _config(TWO_SCENES + ["strategy=fixed", "resume=force"], scene_seeds=(5,)), tmp_path
+        )
 
 
 def test_the_summarys_wall_time_counts_the_preparation_in(tmp_path: Path, monkeypatch):

@@ -55,8 +55,9 @@ def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
         assert live == (tmp_path / "batch" / scene / name).read_bytes(), name
     live_metrics = json.loads((tmp_path / "live" / scene / "metrics.json").read_text())
     batch_metrics = json.loads((tmp_path / "batch" / scene / "metrics.json").read_text())
-    for key in ("ate_m", "rpe_trans_m", "path_length_ratio", "frames_used"):
+    for key in ("ate_m", "rpe_trans_m", "path_length_ratio", "frames_used", "speed_source"):
         assert live_metrics[key] == batch_metrics[key], key
+    assert live_metrics["speed_source"] == "file (speed.csv, interpolated)"
     overlay = cv2.VideoCapture(str(tmp_path / "live" / scene / "overlay.mp4"))
     assert int(overlay.get(cv2.CAP_PROP_FRAME_COUNT)) == live_metrics["frames_used"]
 

@@ -13,7 +13,6 @@ from omegaconf import open_dict
 from tests.testing.cityscapes import FIRST_NS, write_snippet
 from tests.testing.configs import compose_config
 
-from continual_slam.deploy import adapt
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.pretraining import build_pretraining_triplets, pretraining_digest
 from continual_slam.networks import DepthNet, PoseNet
@@ -116,19 +115,23 @@ def test_the_seed_can_be_limited_or_switched_off(tmp_path: Path):
     assert "pre" not in _buffer_environments(tmp_path / "off")
 
 
-def test_a_run_killed_after_pretraining_resumes_without_pretraining_again(
+def test_a_run_failed_after_pretraining_starts_over_without_pretraining_again(
     tmp_path: Path, monkeypatch
 ):
+    """No state before the first scene; the run folder's pre-trained weights are kept by
+    their digest, also without the cache."""
     run_dir = tmp_path / "run"
     with pytest.raises(InstantiationException, match="at least 3 frames"):  # scene 1 fails
         run_adaptation(_config(tmp_path, ["strategy=dual"], scene_frames=2), run_dir)
-    state, progress = load_run_state(run_dir / "state")
-    assert progress.completed_scenes == [] and state["seen_environments"] == ["pre"]
+    assert load_run_state(run_dir / "state") is None
+    assert (run_dir / "pretrain" / "weights.pt").is_file()
 
     def no_pretraining(*args, **kwargs):
         raise AssertionError("a resumed run must not pre-train again")
 
-    monkeypatch.setattr(adapt, "pretrain_weights", no_pretraining)
+    import continual_slam.deploy.pretraining as pretraining
+
+    monkeypatch.setattr(pretraining, "PretrainModule", no_pretraining)
     run_adaptation(_config(tmp_path, ["strategy=dual", "pretraining.cache=false"]), run_dir)
     assert _buffer_environments(run_dir).count("pre") == 8
 

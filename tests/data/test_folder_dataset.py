@@ -87,7 +87,15 @@ def test_the_config_builds_the_scene(tmp_path):
         ({"speed": "0.05,1\n0.5,1\n"}, r"speed.csv covers 0.050000-0.500000 s, .* 0.000000-"),
         ({"speed": "0,1\n0.25,1\n"}, r"speed.csv covers 0.000000-0.250000 s, .*-0.300000 s"),
         ({"speed": "0,1\n0.2,-1\n0.5,1\n"}, r"speed.csv, line 2: speed must not be negative"),
-        ({"speed": "t,v\n0,1\n0,1\n0.5,1\n"}, r"speed.csv, line 3: timestamps must increase"),
+        (
+            {"speed": "timestamp_s,speed_mps\n0,1\n0,1\n0.5,1\n"},
+            r"speed.csv, line 3: timestamps must increase",
+        ),
+        ({"speed": "0.0,8x\n0.2,1\n0.5,1\n"}, r"speed.csv, line 1: '0.0,8x' is neither a header"),
+        (
+            {"speed": "t,v\n0,1\n0.5,1\n"},
+            r"line 1: 't,v' is neither .* lacks timestamp_s, speed_mps",
+        ),
         ({"speed": "0,1\n0.2,1,3\n0.5,1\n"}, r"speed.csv, line 2: expected 2 columns"),
         ({"speed": "0,1\n0.2,fast\n0.5,1\n"}, r"speed.csv, line 2: not a number"),
         ({"speed": "0,1\n0.2,nan\n0.5,1\n"}, r"speed.csv, line 2: non-finite value"),
@@ -150,3 +158,18 @@ def test_jpeg_frames_are_read(tmp_path):
     scene = FolderScene(tmp_path)
     assert [p.suffix for p in scene.image_paths] == [".JPG", ".JPG"]
     assert torch.all(scene[1].image >= 0) and scene[1].image.shape == (3, HEIGHT, WIDTH)
+
+
+def test_speed_columns_are_read_by_their_header_names(tmp_path, caplog):
+    from continual_slam.data.folder import read_speed_csv
+
+    named = tmp_path / "named.csv"
+    named.write_text("speed_mps,note,timestamp_s\n3.0,a,0.0\n4.0,b,0.5\n")
+    times_s, speeds_mps = read_speed_csv(named)
+    assert times_s.tolist() == [0.0, 0.5] and speeds_mps.tolist() == [3.0, 4.0]
+    headerless = tmp_path / "headerless.csv"
+    headerless.write_text("0.0,3.0\n0.5,4.0\n")
+    with caplog.at_level("WARNING"):
+        times_s, speeds_mps = read_speed_csv(headerless)
+    assert times_s.tolist() == [0.0, 0.5] and speeds_mps.tolist() == [3.0, 4.0]
+    assert "headerless.csv has no header line" in caplog.text

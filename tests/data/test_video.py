@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
-from tests.testing.video import FPS, FRAMES, HEIGHT, WIDTH, write_toy_video
+from tests.testing.video import FPS, FRAMES, HEIGHT, WIDTH, write_mjpeg_avi, write_toy_video
 
 from continual_slam.data.files import CorruptImageError, DatasetFormatError
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.video import VideoScene
 from continual_slam.deploy.adapt import run_adaptation
+from continual_slam.deploy.live import video_frames
 
 
 def _as_png_folder(video: VideoScene, folder: Path) -> Path:
@@ -80,6 +81,46 @@ def test_a_truncated_video_uses_the_frames_that_decode(tmp_path):
     video = VideoScene(path)
     assert 0 < len(video) < FRAMES
     assert len(video) + video.frames_undecodable == FRAMES
+
+
+def _size_changing_video(tmp_path: Path) -> Path:
+    """Frames 0-2 at 64x32, 3-5 at 96x48 (OpenCV's FFmpeg backend scales those to 64x32)."""
+    frames = [np.full((32, 64, 3), 40 * i, np.uint8) for i in range(3)]
+    frames += [np.full((48, 96, 3), 40 * i, np.uint8) for i in range(3, 6)]
+    path = write_mjpeg_avi(tmp_path / "switched.avi", frames)
+    (tmp_path / "intrinsics.yaml").write_text("fx: 50\nfy: 50\ncx: 32\ncy: 16\n")
+    return path
+
+
+def test_frames_that_change_size_are_corrupt_images_in_the_dataset_and_the_live_feed(tmp_path):
+    path = _size_changing_video(tmp_path)
+    video = VideoScene(path, speed=None, speed_mps=1.0)
+    assert video.native_size == (32, 64) and len(video) == 6
+    [video[index] for index in range(3)]
+    for index in range(3, 6):
+        with pytest.raises(CorruptImageError, match=f"frame {index} is 96x48, the video's frames"):
+            video[index]
+    # the live feed hands them over at their own size: the session skips and counts them
+    sizes = [image.shape[:2] for image, _ in video_frames(path)]
+    assert sizes == [(32, 64)] * 3 + [(48, 96)] * 3
+
+
+def test_a_truncated_container_is_warned_about_in_the_dataset_and_the_live_feed(tmp_path, caplog):
+    path = write_mjpeg_avi(
+        tmp_path / "cut.avi", [np.full((32, 64, 3), i, np.uint8) for i in range(10)]
+    )
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) * 2 // 3])
+    with caplog.at_level("WARNING"):
+        decoded = len(list(video_frames(path)))
+    assert 0 < decoded < 10
+    assert f"cut.avi: the container announces 10 frames, {decoded} decode" in caplog.text
+    caplog.clear()
+    (tmp_path / "intrinsics.yaml").write_text("fx: 50\nfy: 50\ncx: 32\ncy: 16\n")
+    with caplog.at_level("WARNING"):
+        video = VideoScene(path, speed=None, speed_mps=1.0)
+    assert len(video) == decoded
+    assert f"cut.avi: the container announces 10 frames, {decoded} decode" in caplog.text
 
 
 def test_train_py_on_a_lossless_video_equals_the_folder_loader_on_its_frames(tmp_path):

@@ -220,3 +220,11 @@ def test_a_session_from_the_config_writes_a_run_folder_and_continues_it(tmp_path
         summary = json.loads((tmp_path / "run" / "summary.json").read_text())["scenes"]
         assert [row["frames_total"] for row in summary] == [4] * expected_scenes
     assert [row["scene"] for row in summary] == ["00_env0_live_00", "01_env0_live_01"]
+    # other result-changing settings are refused by name; the unused stream is not counted
+    with pytest.raises(ValueError, match=r"adaptation\.update_cycles \(2 there, 3 now\)"):
+        ContinualSLAM.from_config(
+            [*overrides, "adaptation.update_cycles=3"], output_dir=tmp_path / "run"
+        )
+    ContinualSLAM.from_config(
+        [*overrides, "dataset.num_frames=3"], output_dir=tmp_path / "run"
+    ).close()

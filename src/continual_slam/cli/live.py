@@ -53,7 +53,13 @@ def add_live_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_live_command(args: argparse.Namespace) -> int:
     """Handler of `cslam live`; returns the exit status."""
-    from continual_slam.deploy.live import camera_frames, run_live, speed_reader, video_frames
+    from continual_slam.deploy.live import (
+        camera_frames,
+        run_live,
+        speed_reader,
+        speed_source,
+        video_frames,
+    )
     from continual_slam.deploy.session import ContinualSLAM
     from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
@@ -72,6 +78,7 @@ def run_live_command(args: argparse.Namespace) -> int:
             name=args.name,
             ground_truth_T_world_cam=ground_truth,
             on_step=lambda result, status: print(f"\r{status.line()}", end="", flush=True),
+            speed_description=speed_source(args.speed_csv, args.speed_mps),
         )
         session.close()
     except (ValueError, OSError, TimeoutError) as error:

@@ -6,7 +6,7 @@ Layout (file names are the defaults; each is a constructor argument, relative to
     ROOT/intrinsics.yaml        fx, fy, cx, cy in pixels at the images' size (optional: width,
                                 height, checked against the images)
     ROOT/times.txt              one timestamp in seconds per image (or a constant `fps`)
-    ROOT/speed.csv              rows "timestamp_s,speed_mps" (a header line is allowed), on the
+    ROOT/speed.csv              a header "timestamp_s,speed_mps" (any order) and its rows, on the
                                 clock of times.txt, interpolated linearly to the images' times
                                 (or a constant `speed_mps`)
     ROOT/poses.txt              optional ground truth: camera-to-world 3x4 per image (KITTI)
@@ -16,6 +16,7 @@ The images must be undistorted (pinhole); intrinsics are rescaled to the configu
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,8 @@ from continual_slam.data.resize import ImageFit
 from continual_slam.data.scene import SceneDataset
 from continual_slam.data.types import Frame
 from continual_slam.registry import DATASETS
+
+log = logging.getLogger(__name__)
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 INTRINSICS_KEYS = ("fx", "fy", "cx", "cy")
@@ -70,25 +73,44 @@ def read_intrinsics(path: Path) -> tuple[np.ndarray, tuple[int, int] | None]:
     return K, size
 
 
+SPEED_COLUMNS = ("timestamp_s", "speed_mps")
+
+
 def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(times_s (M,), speeds_mps (M,)) of a CSV of rows "timestamp_s,speed_mps"; the first
-    line may be a header; timestamps must increase and speeds be non-negative."""
+    """(times_s (M,), speeds_mps (M,)) of a speed CSV; timestamps must increase and speeds be
+    non-negative.
+
+    The first line is a header naming the columns `timestamp_s` and `speed_mps` (in any order,
+    other columns ignored); a file whose first line is a row of two numbers has no header: its
+    columns are read as timestamp_s, speed_mps, and a warning says so. A first line that is
+    neither is an error naming it."""
     if not path.is_file():
         raise DatasetFormatError(f"speed file {path} not found")
-    rows = []
     lines = [(n, line) for n, line in enumerate(path.read_text().splitlines(), 1) if line.strip()]
-    for position, (line_number, line) in enumerate(lines):
+    if not lines:
+        raise DatasetFormatError(f"{path} is empty: it needs rows of timestamp_s, speed_mps")
+    columns = _speed_columns(path, *lines[0])
+    if columns is None:
+        log.warning(
+            "%s has no header line: its columns are read as timestamp_s, speed_mps (a first line "
+            "'timestamp_s,speed_mps' names them)",
+            path,
+        )
+        columns, header_cells = (0, 1), 2
+    else:
+        header_cells = len(lines.pop(0)[1].split(","))
+    rows = []
+    for line_number, line in lines:
         cells = [cell.strip() for cell in line.split(",")]
-        if len(cells) != 2:
+        if len(cells) != header_cells:
             raise DatasetFormatError(
-                f"{path}, line {line_number}: expected 2 columns (timestamp_s, speed_mps), "
+                f"{path}, line {line_number}: expected {header_cells} columns "
+                f"({'the header' if header_cells > 2 else 'timestamp_s, speed_mps'}'s), "
                 f"got {len(cells)}"
             )
         try:
-            row = [float(cell) for cell in cells]
+            row = [float(cells[column]) for column in columns]
         except ValueError:
-            if position == 0:
-                continue  # a header
             raise DatasetFormatError(
                 f"{path}, line {line_number}: not a number in {line.strip()!r}"
             ) from None
@@ -103,6 +125,26 @@ def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise DatasetFormatError(f"{path} needs at least two rows of timestamp_s, speed_mps")
     table = np.asarray(rows)
     return table[:, 0], table[:, 1]
+
+
+def _speed_columns(path: Path, line_number: int, line: str) -> tuple[int, int] | None:
+    """The positions of timestamp_s and speed_mps named by a header line; None when the line
+    is a row of two numbers (no header)."""
+    cells = [cell.strip() for cell in line.split(",")]
+    try:
+        [float(cell) for cell in cells]
+    except ValueError:
+        pass
+    else:
+        if len(cells) == 2:
+            return None
+    missing = [name for name in SPEED_COLUMNS if name not in cells]
+    if not missing:
+        return cells.index(SPEED_COLUMNS[0]), cells.index(SPEED_COLUMNS[1])
+    raise DatasetFormatError(
+        f"{path}, line {line_number}: {line.strip()!r} is neither a header naming the columns "
+        f"timestamp_s and speed_mps (it lacks {', '.join(missing)}) nor a row of two numbers"
+    )
 
 
 def read_ground_truth(path: Path, count: int, expected: str) -> np.ndarray:

@@ -51,7 +51,10 @@ class VideoScene(SceneDataset):
     - `first_frame`, `last_frame` (inclusive), `stride`: the frames used.
 
     A video that stops decoding part-way ends the scene there (the frames before it are used,
-    and `frames_undecodable` says how many the container announced beyond them).
+    `frames_undecodable` says how many the container announced beyond them, and a warning).
+    A frame of another size than the first (the decoded image's, or for MJPEG its own JPEG
+    header's: OpenCV scales such frames to the first size) is a corrupt image, skipped and
+    counted as the online loop counts them (frames_bad_image).
     """
 
     def __init__(
@@ -86,14 +89,10 @@ class VideoScene(SceneDataset):
         self.scene_name = scene_name or self.path.stem
         all_times_s, self.native_size, container_fps, announced = self._scan()
         count = len(all_times_s)
-        self.frames_undecodable = max(announced - count, 0)
-        if self.frames_undecodable:
-            log.warning(
-                "%s: the container announces %d frames, %d decode; using those",
-                self.path,
-                announced,
-                count,
-            )
+        sizes = jpeg_frame_sizes(self.path)
+        #: each frame's own (H, W) where the bitstream tells it (MJPEG), else None
+        self.frame_sizes = sizes if sizes is not None and len(sizes) == count else None
+        self.frames_undecodable = warn_if_truncated(self.path, announced, count)
         if times == "fps":
             rate = container_fps if fps is None else float(fps)
             if not rate > 0:
@@ -186,13 +185,80 @@ class VideoScene(SceneDataset):
         self._next_frame += 1
         if not ok:
             raise CorruptImageError(f"{self.path}: frame {wanted} does not decode")
-        if tuple(image.shape[:2]) != tuple(self.native_size):
+        height, width = image.shape[:2]
+        if (height, width) == tuple(self.native_size) and self.frame_sizes is not None:
+            # OpenCV's FFmpeg backend scales a frame whose size changed to the first frame's
+            height, width = self.frame_sizes[wanted]
+        if (height, width) != tuple(self.native_size):
             raise CorruptImageError(
-                f"{self.path}: frame {wanted} is {image.shape[1]}x{image.shape[0]}, the video's "
-                f"frames are {self.native_size[1]}x{self.native_size[0]}"
+                f"{self.path}: frame {wanted} is {width}x{height}, the video's frames are "
+                f"{self.native_size[1]}x{self.native_size[0]}"
             )
         return self.make_frame(index, self.fit.image(to_rgb_float(image)))
 
     def __getstate__(self) -> dict:
         """Without the open capture (DataLoader workers open their own)."""
         return {**self.__dict__, "_capture": None, "_next_frame": 0}
+
+
+def warn_if_truncated(path: Path, announced: int, decoded: int) -> int:
+    """The frames the container announces beyond those that decode, with a warning if any."""
+    missing = max(announced - decoded, 0)
+    if missing:
+        log.warning(
+            "%s: the container announces %d frames, %d decode; using those",
+            path,
+            announced,
+            decoded,
+        )
+    return missing
+
+
+def jpeg_frame_sizes(path: Path) -> list[tuple[int, int]] | None:
+    """Each frame's (H, W) from its own JPEG header where every packet of the video is a JPEG
+    (MJPEG); None for other codecs (or when OpenCV cannot hand over raw packets). OpenCV's
+    FFmpeg backend decodes a frame whose size changed mid-stream at the first frame's size,
+    so only the bitstream tells."""
+    capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+    try:
+        if not capture.isOpened() or not capture.set(cv2.CAP_PROP_FORMAT, -1):
+            return None
+        sizes = []
+        while True:
+            ok, packet = capture.read()
+            if not ok:
+                return sizes or None
+            size = jpeg_size(packet.tobytes() if packet is not None else b"")
+            if size is None:
+                return None
+            sizes.append(size)
+    finally:
+        capture.release()
+
+
+#: JPEG start-of-frame markers (baseline, progressive, lossless, ...; not DHT, JPG, DAC)
+_SOF_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+
+
+def jpeg_size(data: bytes) -> tuple[int, int] | None:
+    """(H, W) from a JPEG's start-of-frame header, or None when `data` is not a JPEG."""
+    if data[:2] != b"\xff\xd8":
+        return None
+    position = 2
+    while position + 4 <= len(data):
+        if data[position] != 0xFF:
+            return None
+        marker = data[position + 1]
+        if marker == 0xFF:  # fill byte
+            position += 1
+            continue
+        if marker == 0x01 or 0xD0 <= marker <= 0xD7:  # no length
+            position += 2
+            continue
+        length = int.from_bytes(data[position + 2 : position + 4], "big")
+        if marker in _SOF_MARKERS and position + 9 <= len(data):
+            height = int.from_bytes(data[position + 5 : position + 7], "big")
+            width = int.from_bytes(data[position + 7 : position + 9], "big")
+            return height, width
+        position += 2 + length
+    return None

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 from continual_slam.deploy.build import build_loggers, build_networks, build_trainer
 from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.deploy.depth_evaluation import DepthEvaluation
+from continual_slam.deploy.fingerprint import config_fingerprint
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     evenly_spaced,
@@ -32,8 +33,8 @@ from continual_slam.deploy.pretraining import (
 from continual_slam.deploy.stream import Deployment, run_stream
 from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.run_fingerprint import check_fingerprint, has_resumable_state
 from continual_slam.run_lock import run_folder_lock
-from continual_slam.run_state import load_run_state
 from continual_slam.strategies import ContinualStrategy
 from continual_slam.strategies.addons import StrategyAddon
 
@@ -75,13 +76,18 @@ def build_addons(addons_cfg: DictConfig, cfg: DictConfig) -> dict[str, dict[str,
 def run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None = None) -> Path:
     """Deploy over `cfg.stream.scenes`; returns the path of summary.json (see `run_stream`;
     its wall time includes the pre-training, a resumed run counts only its last call). Holds
-    the run folder's lock throughout (continual_slam.run_lock)."""
+    the run folder's lock throughout (continual_slam.run_lock). A folder with saved state is
+    resumed only with the settings it was made with (`continual_slam.deploy.fingerprint`),
+    checked before any work; `resume=force` continues it with other settings."""
     with run_folder_lock(output_dir):
         return _run_adaptation(cfg, Path(output_dir), command)
 
 
 def _run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None) -> Path:
     started_at = time.perf_counter()
+    force_resume = resume_forced(cfg)
+    fingerprint = config_fingerprint(cfg)
+    check_fingerprint(output_dir / "state", fingerprint, force_resume)
     deployment = deployment_from_config(cfg, output_dir)
     init_state = cfg.get("init_state")
     summary_path = run_stream(
@@ -92,9 +98,23 @@ def _run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None) -> P
         init_state=Path(str(init_state)) if init_state else None,
         started_at=started_at,
         heldout_scenes=ConfiguredScenes(cfg.stream.get("heldout_scenes") or []),
+        fingerprint=fingerprint,
+        force_resume=force_resume,
     )
     check_pipeline(summary_path, cfg.get("checks") or {})
     return summary_path
+
+
+RESUME_CHOICES = ("auto", "force")
+
+
+def resume_forced(cfg: DictConfig) -> bool:
+    """`cfg.resume`: "auto" (default) continues saved state made with the same settings,
+    "force" also with other ones."""
+    choice = str(cfg.get("resume") or "auto")
+    if choice not in RESUME_CHOICES:
+        raise ValueError(f"resume must be one of {list(RESUME_CHOICES)}, got {choice!r}")
+    return choice == "force"
 
 
 def check_pipeline(summary_path: Path, minimums: Mapping[str, float]) -> None:
@@ -122,7 +142,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
-    if load_run_state(output_dir / "state") is None and not cfg.get("init_state"):
+    if not has_resumable_state(output_dir / "state") and not cfg.get("init_state"):
         strategy, start_step = _pretrained_strategy(cfg, output_dir, loggers)
     else:  # the saved state replaces the weights: no pre-training
         strategy, start_step = build_strategy(cfg), 0

@@ -16,6 +16,7 @@ import numpy as np
 
 from continual_slam.data.files import DatasetFormatError
 from continual_slam.data.folder import read_intrinsics, read_speed_csv
+from continual_slam.data.video import jpeg_frame_sizes, warn_if_truncated
 from continual_slam.deploy.session import ContinualSLAM, StepResult
 
 
@@ -41,19 +42,36 @@ class LiveStatus:
 
 def video_frames(path: Path) -> Iterator[tuple[np.ndarray, float]]:
     """The frames of a video file in order with their positions in it (s, rounded to the
-    microsecond, as `dataset=video`)."""
+    microsecond), as `dataset=video` reads them: a frame whose own size differs from the
+    first's comes at its size (MJPEG: OpenCV would scale it; the session then skips and counts
+    it), and a container that announces more frames than decode is warned about at its end."""
     capture = cv2.VideoCapture(str(path))
     if not capture.isOpened():
         raise DatasetFormatError(f"OpenCV cannot open the video {path}")
+    announced = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    sizes = jpeg_frame_sizes(Path(path))
+    packets = None  # the raw JPEGs, in step with the frames, once some frame changes size
+    if sizes is not None and len(set(sizes)) > 1:
+        packets = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+        packets.set(cv2.CAP_PROP_FORMAT, -1)
+    decoded = 0
     try:
         while True:
             ok, bgr = capture.read()
             if not ok:
-                return
+                break
             timestamp_s = round(capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, 6)
+            if packets is not None:
+                _, packet = packets.read()
+                if decoded < len(sizes) and sizes[decoded] != sizes[0]:
+                    bgr = cv2.imdecode(packet, cv2.IMREAD_COLOR)
+            decoded += 1
             yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), timestamp_s
+        warn_if_truncated(Path(path), announced, decoded)
     finally:
         capture.release()
+        if packets is not None:
+            packets.release()
 
 
 def camera_frames(index: int, timeout_s: float = 10.0) -> Iterator[tuple[np.ndarray, float]]:
@@ -93,6 +111,16 @@ def speed_reader(csv_path: Path | None, speed_mps: float | None) -> Callable[[fl
     return speed_at
 
 
+def speed_source(csv_path: Path | None, speed_mps: float | None) -> str:
+    """Where `speed_reader`'s speeds come from, in the datasets' words (metrics.json's
+    `speed_source`)."""
+    if csv_path is not None:
+        return f"file ({Path(csv_path).name}, interpolated)"
+    if speed_mps is not None:
+        return f"constant {float(speed_mps)} m/s"
+    return "none"
+
+
 def run_live(
     session: ContinualSLAM,
     frames: Iterable[tuple[np.ndarray, float]],
@@ -103,9 +131,11 @@ def run_live(
     name: str | None = None,
     ground_truth_T_world_cam: np.ndarray | None = None,
     on_step: Callable[[StepResult, LiveStatus], None] | None = None,
+    speed_description: str = "step() argument",
 ) -> dict:
     """One scene of `frames` through the session (ended on Ctrl-C too, saving it); returns the
-    scene's metrics. The intrinsics file (as dataset=folder's) is for the frames' size."""
+    scene's metrics. The intrinsics file (as dataset=folder's) is for the frames' size;
+    speed_description: where `speed_at` reads (`speed_source`), for metrics.json."""
     K_native, declared_size = read_intrinsics(Path(intrinsics_path))
     status, step_times = LiveStatus(), []
     started = False
@@ -125,6 +155,7 @@ def run_live(
                     native_size=native_size,
                     name=name,
                     ground_truth_T_world_cam=ground_truth_T_world_cam,
+                    speed_source=speed_description,
                 )
                 started = True
             result = session.step(image, timestamp_s, speed_at(timestamp_s))

@@ -40,11 +40,12 @@ class RunWriter:
     """Writes a run folder; `summary` holds one row per finished scene. `figures`: draw
     trajectory.png, diagnostics.png and summary.png.
 
-    On resume (`completed_scenes`: the saved progress' finished scenes) the rows are read back
-    from those scenes' own metrics.json, and the depth-forgetting rows from summary.json are kept
-    for them alone: summary.json is written before the state that finishes a scene, so a run
-    killed in between lists a scene the state did not finish, which is dropped here and run
-    again, and never lacks one the state finished."""
+    On resume (`resuming`: the folder holds saved state; `completed_scenes`: its finished
+    scenes) the rows are read back from those scenes' own metrics.json, and the depth-forgetting
+    rows from summary.json are kept for them (and the start) alone: summary.json is written
+    before the state that finishes a scene, so a run killed in between lists a scene the state
+    did not finish, which is dropped here and run again, and never lacks one the state
+    finished. A fresh start keeps nothing of a summary.json an earlier, failed start left."""
 
     def __init__(
         self,
@@ -52,13 +53,14 @@ class RunWriter:
         loggers: list[Logger] | None = None,
         figures: bool = True,
         completed_scenes: Sequence[str] = (),
+        resuming: bool = True,
     ) -> None:
         self.output_dir = Path(output_dir)
         self.loggers = list(loggers or [])
         self.figures = figures
         self.summary: list[dict] = [self._finished_row(name) for name in completed_scenes]
         path = self.output_dir / "summary.json"
-        saved = json.loads(path.read_text()) if path.exists() else {}
+        saved = json.loads(path.read_text()) if path.exists() and resuming else {}
         kept = {"start", *completed_scenes}
         #: the depth-forgetting rows so far (`DepthForgetting.rows`), for a resume
         self.depth_forgetting_rows: list[dict] = [

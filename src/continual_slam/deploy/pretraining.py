@@ -28,6 +28,7 @@ from continual_slam.data.types import collate_triplets
 from continual_slam.deploy.build import build_networks, build_trainer
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import load_weights, save_weights
+from continual_slam.networks.state_dicts import torch_load
 
 log = logging.getLogger(__name__)
 
@@ -114,13 +115,20 @@ def pretrain_weights(
     cfg: DictConfig, triplets: SceneTriplets, output_dir: Path, loggers: list
 ) -> Path:
     """Pre-train fresh networks (from `cfg.model`) for `pretraining.steps` steps; returns the
-    weights file `output_dir/pretrain/weights.pt`, taken from the cache when it holds them."""
+    weights file `output_dir/pretrain/weights.pt`, kept when an earlier start of this run wrote
+    it with the same settings (its metadata's digest; a run saves no state before its first
+    scene, so one that failed after its pre-training starts over without pre-training
+    again), else taken from the cache when it holds them."""
     target = output_dir / "pretrain" / "weights.pt"
+    digest = pretraining_digest(cfg)
+    if _weights_digest(target) == digest:
+        log.info("pre-trained weights from this run folder's earlier start: %s", target)
+        return target
     cache_dir = cfg.pretraining.get("cache_dir")
     use_cache = bool(cfg.pretraining.get("cache", True))
     cached = (
         Path(str(cache_dir)).expanduser() if cache_dir else default_cache_dir()
-    ) / f"{pretraining_digest(cfg)[:16]}.pt"
+    ) / f"{digest[:16]}.pt"
     if use_cache and cached.is_file():
         try:
             load_weights(cached, *build_networks(cfg.model))
@@ -185,6 +193,19 @@ def pretrain_weights(
         cached.parent.mkdir(parents=True, exist_ok=True)
         save_weights(cached, depth_net, pose_net, metadata=metadata)
     return target
+
+
+def _weights_digest(path: Path) -> str | None:
+    """The pre-training digest in a weights file's metadata (None: no readable file)."""
+    if not path.is_file():
+        return None
+    try:
+        saved = torch_load(path)
+    except (ValueError, OSError) as error:
+        log.warning("ignoring the unreadable pre-trained weights %s: %s", path, error)
+        return None
+    metadata = saved.get("metadata") if isinstance(saved, dict) else None
+    return metadata.get("digest") if isinstance(metadata, dict) else None
 
 
 def evenly_spaced(triplets: SceneTriplets, count: int | None) -> list:

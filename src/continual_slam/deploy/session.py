@@ -44,6 +44,11 @@ from continual_slam.deploy.stream import (
     scene_module,
 )
 from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
+from continual_slam.run_fingerprint import (
+    RunFingerprint,
+    check_fingerprint,
+    has_resumable_state,
+)
 from continual_slam.run_lock import acquire_run_folder, release_run_folder
 from continual_slam.run_state import save_run_state
 from continual_slam.strategies import SceneInfo
@@ -172,8 +177,10 @@ class ContinualSLAM:
 
     output_dir: the run folder (as train.py's): per-scene folders, summary.json, state/. With
     saved state there the session continues it; else `init_state` (another run's state folder)
-    replaces the strategy's state. Use a session from one thread (the one that starts its
-    scenes).
+    replaces the strategy's state. `fingerprint`: the settings that change results, saved with
+    the first state; saved state made with others is refused naming the keys, unless
+    `force_resume` (continual_slam.run_fingerprint). Use a session from one thread (the one
+    that starts its scenes).
     """
 
     def __init__(
@@ -181,6 +188,8 @@ class ContinualSLAM:
         deployment: Deployment,
         output_dir: Path,
         init_state: Path | None = None,
+        fingerprint: RunFingerprint | None = None,
+        force_resume: bool = False,
     ) -> None:
         self.deployment = deployment
         self.output_dir = Path(output_dir)
@@ -188,6 +197,12 @@ class ContinualSLAM:
         acquire_run_folder(self.output_dir)  # until close() (continual_slam.run_lock)
         try:
             remove_interrupted_writes(self.output_dir)
+            self._fingerprint_update = (
+                None
+                if fingerprint is None
+                else check_fingerprint(self.state_dir, fingerprint, force_resume)
+            )
+            resuming = has_resumable_state(self.state_dir)
             self.progress = restore_run_state(
                 deployment.strategy, self.state_dir, init_state, deployment.start_step
             )
@@ -199,6 +214,7 @@ class ContinualSLAM:
             deployment.loggers,
             deployment.figures,
             self.progress.completed_scenes,
+            resuming,
         )
         self._scene: LiveScene | None = None
         self._frames: _HandedOverFrames | None = None
@@ -221,7 +237,8 @@ class ContinualSLAM:
         train.yaml (default: this checkout's conf/)."""
         from hydra import compose, initialize_config_dir
 
-        from continual_slam.deploy.adapt import deployment_from_config
+        from continual_slam.deploy.adapt import deployment_from_config, resume_forced
+        from continual_slam.deploy.fingerprint import config_fingerprint
 
         config_dir = config_dir or Path(__file__).resolve().parents[3] / "conf"
         if not (Path(config_dir) / "train.yaml").is_file():
@@ -229,8 +246,19 @@ class ContinualSLAM:
         with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
             cfg = compose("train", overrides=list(overrides or []))
         init_state = cfg.get("init_state")
+        force_resume = resume_forced(cfg)
+        # the stream is not the session's: its scenes come from start_scene()
+        fingerprint = config_fingerprint(cfg, also_neutral=("stream", "dataset"))
+        # refused before the pre-training; checked again under the lock
+        check_fingerprint(Path(output_dir) / "state", fingerprint, force_resume)
         deployment = deployment_from_config(cfg, Path(output_dir))
-        return cls(deployment, output_dir, Path(str(init_state)) if init_state else None)
+        return cls(
+            deployment,
+            output_dir,
+            Path(str(init_state)) if init_state else None,
+            fingerprint,
+            force_resume,
+        )
 
     # --- scenes ----------------------------------------------------------------------------
 
@@ -244,6 +272,7 @@ class ContinualSLAM:
         fit: str = "resize",
         ground_truth_T_world_cam: np.ndarray | None = None,
         max_frames: int = 10**9,
+        speed_source: str = "step() argument",
     ) -> None:
         """Begin a scene of `environment` (the replay buffer's label).
 
@@ -251,7 +280,8 @@ class ContinualSLAM:
         default: image_size); image_size: (H, W) the networks see, reached by `fit` ("resize"
         or "crop", as the datasets' loaders); name: the scene's (default `live_NN`);
         ground_truth_T_world_cam: (N, 4, 4) poses of the frames to come, when known (a
-        recorded video's), for the scene's metrics; max_frames: the most frames it may take."""
+        recorded video's), for the scene's metrics; max_frames: the most frames it may take;
+        speed_source: where step()'s speeds come from, for metrics.json (e.g. a file's name)."""
         self._check_open()
         if self._scene is not None:
             raise RuntimeError(f"scene {self._scene.scene_name!r} is still running: end_scene()")
@@ -263,6 +293,7 @@ class ContinualSLAM:
             K_native=torch.as_tensor(np.asarray(intrinsics, dtype=np.float64)),
             fit=ImageFit(tuple(native_size or size), size, fit),
             ground_truth_T_world_cam=ground_truth_T_world_cam,
+            speed_source_description=str(speed_source),
         )
         info = SceneInfo(
             name=self._scene.scene_name, environment=self._scene.environment, index=index
@@ -343,6 +374,9 @@ class ContinualSLAM:
         self.progress.completed_scenes.append(folder_name)
         self.progress.logger_step = step
         strategy = self.deployment.strategy
+        if self._fingerprint_update is not None:  # with the session's first state
+            self._fingerprint_update.save(self.state_dir)
+            self._fingerprint_update = None
         save_run_state(self.state_dir, strategy.state_dict(), self.progress)
         if strategy.buffer is not None:
             strategy.buffer.purge()

@@ -39,6 +39,12 @@ from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.lit.online import DepthScorer, OnlineAdaptationModule, SceneFrames
 from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
+from continual_slam.run_fingerprint import (
+    FingerprintUpdate,
+    RunFingerprint,
+    check_fingerprint,
+    has_resumable_state,
+)
 from continual_slam.run_lock import run_folder_lock
 from continual_slam.run_state import (
     SCENE_CHECKPOINT_FILE,
@@ -49,6 +55,7 @@ from continual_slam.run_state import (
     remove_scene_checkpoint,
     save_run_state,
     save_scene_checkpoint,
+    sync_progress_file,
 )
 from continual_slam.slam.base import SlamBackend
 from continual_slam.strategies import ContinualStrategy, SceneInfo
@@ -137,6 +144,8 @@ def run_stream(
     init_state: Path | None = None,
     started_at: float | None = None,
     heldout_scenes: Sequence = (),
+    fingerprint: RunFingerprint | None = None,
+    force_resume: bool = False,
 ) -> Path:
     """Deploy over `scenes` (each with scene_name, environment, len and frames by index, and
     optionally ground_truth_T_world_cam, times_s and ground-truth depth); returns the path of
@@ -147,7 +156,11 @@ def run_stream(
     (summary.json's `depth_forgetting`, depth_forgetting.png).
 
     A run folder with saved state resumes it; otherwise `init_state` (another run's state
-    folder) replaces the strategy's state, and the starting state is saved. `command` is
+    folder) replaces the strategy's state. Nothing is saved before the first scene has run
+    (an in-scene checkpoint or its end), so a run that fails earlier leaves no state to resume.
+    `fingerprint` (the settings that change results, `continual_slam.run_fingerprint`) is saved
+    with the first state; a resume with another one is refused naming the keys, unless
+    `force_resume`. `command` is
     recorded in summary.json with the wall time since `started_at` (a time.perf_counter()
     reading; default: this call's start, so a caller counts its own preparation in).
 
@@ -157,8 +170,18 @@ def run_stream(
     output_dir = Path(output_dir)
     with run_folder_lock(output_dir):
         remove_interrupted_writes(output_dir)
+        update = None
+        if fingerprint is not None:
+            update = check_fingerprint(output_dir / "state", fingerprint, force_resume)
         return _run_stream(
-            deployment, scenes, output_dir, command, init_state, call_started, heldout_scenes
+            deployment,
+            scenes,
+            output_dir,
+            command,
+            init_state,
+            call_started,
+            heldout_scenes,
+            update,
         )
 
 
@@ -183,6 +206,7 @@ def _run_stream(
     init_state: Path | None,
     call_started: float,
     heldout_scenes: Sequence,
+    fingerprint_update: FingerprintUpdate | None,
 ) -> Path:
     strategy, options = deployment.strategy, deployment.options
     if options.mmap_threshold_bytes is not None:
@@ -190,9 +214,11 @@ def _run_stream(
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     state_dir = output_dir / "state"
+    fresh = not has_resumable_state(state_dir)
     progress = restore_run_state(strategy, state_dir, init_state, deployment.start_step)
     checkpoint = _valid_scene_checkpoint(state_dir, progress)
     if checkpoint is not None:
+        progress = checkpoint.progress  # its logger step, where no scene was finished before
         strategy.load_state_dict(checkpoint.strategy_state)
         log.info(
             "resuming scene %s at frame %d",
@@ -202,8 +228,17 @@ def _run_stream(
     if deployment.trainer is None:
         deployment = replace(deployment, trainer=cpu_trainer(output_dir, deployment.loggers))
     writer = RunWriter(
-        output_dir, deployment.loggers, deployment.figures, progress.completed_scenes
+        output_dir, deployment.loggers, deployment.figures, progress.completed_scenes, not fresh
     )
+
+    def record_fingerprint_once() -> None:
+        """With this call's first saved state: the settings, where new (a fresh start's, a
+        forced resume's)."""
+        nonlocal fingerprint_update
+        if fingerprint_update is not None:
+            fingerprint_update.save(state_dir)
+            fingerprint_update = None
+
     forgetting = None
     if heldout_scenes:
         heldout = load_heldout_frames(heldout_scenes, deployment.depth.heldout_frames)
@@ -241,6 +276,7 @@ def _run_stream(
             resume, checkpoint = checkpoint.module_state, None
 
         def save_checkpoint(module: OnlineAdaptationModule, folder_name=folder_name) -> None:
+            record_fingerprint_once()
             save_scene_checkpoint(
                 state_dir,
                 SceneCheckpoint(
@@ -266,6 +302,7 @@ def _run_stream(
         writer.write_summary(command, time.perf_counter() - call_started, forgetting)
         progress.completed_scenes.append(folder_name)
         progress.logger_step = step
+        record_fingerprint_once()
         save_run_state(state_dir, strategy.state_dict(), progress)
         remove_scene_checkpoint(state_dir)
         if strategy.buffer is not None:
@@ -363,12 +400,15 @@ def restore_run_state(
     strategy: ContinualStrategy, state_dir: Path, init_state: Path | None, start_step: int
 ) -> StreamProgress:
     """The progress to continue from, with the strategy's state loaded: the run folder's own
-    state, else `init_state`'s (progress from zero); else the strategy as given, saved."""
+    state, else `init_state`'s (progress from zero); else the strategy as given (nothing
+    saved)."""
     saved = load_run_state(state_dir)
     if saved is not None:
         strategy_state, progress = saved
         strategy.load_state_dict(strategy_state)
         log.info("resuming %s after %d scenes", state_dir, len(progress.completed_scenes))
+        if sync_progress_file(state_dir, progress):  # killed between strategy.pt and it
+            log.info("%s/progress.json brought up to the state's progress", state_dir)
         return progress
     if init_state is not None:
         source = Path(init_state).expanduser()
@@ -378,9 +418,7 @@ def restore_run_state(
         strategy.load_state_dict(saved[0])
         log.info("starting from the state in %s", source)
         return StreamProgress()
-    progress = StreamProgress(logger_step=start_step)
-    save_run_state(state_dir, strategy.state_dict(), progress)
-    return progress
+    return StreamProgress(logger_step=start_step)
 
 
 def _valid_scene_checkpoint(state_dir: Path, progress: StreamProgress) -> SceneCheckpoint | None:
