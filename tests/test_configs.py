@@ -81,12 +81,14 @@ STRATEGY_PRESETS = {
     "general_der": "general",
     "expert_distill": "expert",
 }
+#: conf/strategy aliases: the literature's name for a registered strategy, composing it unchanged
+STRATEGY_ALIASES = {"replay": "general", "frozen": "fixed"}
 
 
 @pytest.mark.parametrize("kind, group", sorted(REGISTRY_GROUPS.items()))
 def test_registered_names_and_config_files_agree(kind, group):
     registry = REGISTRIES[kind]
-    presets = STRATEGY_PRESETS if group == "strategy" else {}
+    presets = {**STRATEGY_PRESETS, **STRATEGY_ALIASES} if group == "strategy" else {}
     assert set(registry.names()) | set(presets) == set(config_options(group)), (
         f"registered {kind} and the {group} options on Hydra's search path differ"
     )

@@ -1,6 +1,6 @@
-# A preset for the protocol's strategy lists (protocol.strategies=[dual_ewc]): strategy=dual with
-# the ewc add-on on its generalizer (conf/addon/ewc.yaml); its options are
-# strategy.addons.generalizer.ewc.<option>.
+# CL-SLAM with elastic weight consolidation on its generalizer. A preset: strategy=dual with the
+# ewc add-on on its generalizer (conf/addon/ewc.yaml), e.g. for protocol.strategies=[dual_ewc];
+# its options are strategy.addons.generalizer.ewc.<option>.
 defaults:
   - dual
   - /addon@addons.generalizer.ewc: ewc

@@ -1,5 +1,6 @@
-# A preset for the protocol's strategy lists (protocol.strategies=[expert_distill]): strategy=expert with
-# the distill add-on on its network (conf/addon/distill.yaml); its options are
+# B_expert distilled towards its own weights of the scene start, as learning without forgetting
+# does. A preset: strategy=expert with the distill add-on on its network
+# (conf/addon/distill.yaml), e.g. for protocol.strategies=[expert_distill]; its options are
 # strategy.addons.network.distill.<option>.
 defaults:
   - expert

@@ -1,5 +1,6 @@
-# A preset for the protocol's strategy lists (protocol.strategies=[general_mas]): strategy=general with
-# the mas add-on on its network (conf/addon/mas.yaml); its options are
+# B_general with memory-aware synapses: a pull to earlier weights, weighted by the outputs'
+# sensitivity. A preset: strategy=general with the mas add-on on its network
+# (conf/addon/mas.yaml), e.g. for protocol.strategies=[general_mas]; its options are
 # strategy.addons.network.mas.<option>.
 defaults:
   - general

@@ -8,6 +8,7 @@ import torch
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 from tests.testing.state import assert_same_state
 
+from continual_slam.registry import ADDONS
 from continual_slam.slam import OdometryBackend
 
 NUM_FRAMES = 9
@@ -70,18 +71,19 @@ def uninterrupted():
     return run
 
 
-@pytest.mark.parametrize(
-    "name, kill_at",
-    [
-        ("dual", 2),
-        ("dual", 6),
-        ("ewc", 6),
-        # the add-ons' in-scene state (scene sums, SI's pending step, the teacher)
-        ("dual+generalizer.si", 4),
-        ("general+network.mas", 6),
-        ("expert+network.distill", 4),
-    ],
-)
+# every registered add-on on general's one network and on dual's generalizer (their in-scene
+# state: scene sums, SI's pending step, the teacher, the scene's environment for MIR and DER)
+# (general's: slow-marked, the same add-on code on another learner)
+ADDON_CASES = [
+    *(pytest.param(f"dual+generalizer.{addon}", 4, id=f"dual+{addon}") for addon in ADDONS.names()),
+    *(
+        pytest.param(f"general+network.{addon}", 6, marks=pytest.mark.slow, id=f"general+{addon}")
+        for addon in ADDONS.names()
+    ),
+]
+
+
+@pytest.mark.parametrize("name, kill_at", [("dual", 2), ("dual", 6), ("ewc", 6), *ADDON_CASES])
 def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(uninterrupted, name, kill_at):
     reference, reference_module, checkpoints = uninterrupted(name)
     # a run killed right after its checkpoint at frame kill_at leaves that checkpoint (killed

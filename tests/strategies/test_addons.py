@@ -228,6 +228,70 @@ def test_si_integrates_the_loss_without_its_own_penalty():
     torch.testing.assert_close(omega, decrease, rtol=5e-3, atol=1e-9)
 
 
+def test_si_importance_is_clamped_at_zero_where_the_steps_raised_the_loss():
+    """A parameter whose steps went uphill (as momentum can carry them past a minimum) has a
+    negative path integral: its importance is zero, not negative (the SI authors' ReLU)."""
+    learner, si = _Quadratic(), SiAddon(si_c=1.0, xi=1e-3)
+    si.on_scene_start(learner, SceneInfo("s", "e", 0))
+    for _ in range(100):
+        learner.zero_grad()
+        learner.loss().backward()
+        si.after_backward(learner, {"theta": learner.theta.grad})
+        with torch.no_grad():
+            step = 1e-2 * learner.theta.grad
+            step[0] = -step[0]  # theta_0 climbs the loss
+            learner.theta -= step
+    si.after_frame(learner, None)
+    si.on_scene_end(learner, SceneInfo("s", "e", 0))
+    assert float(si.importance["theta"][0]) == 0.0
+    assert float(si.importance["theta"][1]) > 0.0
+
+
+def _ewc_scene(ewc, learner: _Quadratic, steps: int, lr: float) -> list[torch.Tensor]:
+    """Gradient descent on the quadratic plus EWC's penalty, with EWC's hooks; returns the
+    loss' own gradient a (theta - c) at every step (without the penalty)."""
+    ewc.on_scene_start(learner, SceneInfo("s", "e", 0))
+    loss_gradients = []
+    for _ in range(steps):
+        learner.zero_grad()
+        loss = learner.loss()
+        if ewc.penalty_active:
+            loss = (
+                loss
+                + ewc.weight
+                * (ewc.importance["theta"] * (learner.theta - ewc.anchor["theta"]) ** 2).sum()
+            )
+        loss_gradients.append((learner.a * (learner.theta - learner.c)).detach().clone())
+        loss.backward()
+        ewc.after_backward(learner, {"theta": learner.theta.grad})
+        with torch.no_grad():
+            learner.theta -= lr * learner.theta.grad
+    ewc.on_scene_end(learner, SceneInfo("s", "e", 0))
+    return loss_gradients
+
+
+def test_ewc_fisher_is_the_mean_squared_gradient_of_the_loss_without_its_penalty():
+    """Known answer on a quadratic: from theta_0, gradient descent gives
+    theta_t - c = (1 - lr a)^t (theta_0 - c), so the scene's empirical Fisher is
+    mean_t a^2 (1 - lr a)^(2t) (theta_0 - c)^2; a second scene under a strong penalty adds the
+    loss' own squared gradients alone (before, the penalty's gradient was counted too)."""
+    from continual_slam.strategies.addons import EwcAddon
+
+    learner, ewc = _Quadratic(), EwcAddon(ewc_lambda=1e6)
+    steps, lr = 50, 0.05
+    _ewc_scene(ewc, learner, steps, lr)
+    t = torch.arange(steps, dtype=torch.float64)[:, None]
+    analytic = (learner.a**2 * (1 - lr * learner.a) ** (2 * t) * learner.c**2).mean(dim=0)
+    torch.testing.assert_close(ewc.importance["theta"], analytic)
+    torch.testing.assert_close(ewc.anchor["theta"], learner.theta.detach())
+    with torch.no_grad():
+        learner.theta.copy_(torch.tensor([-1.0, 1.0, 0.0], dtype=torch.float64))
+    first = ewc.importance["theta"].clone()
+    loss_gradients = _ewc_scene(ewc, learner, steps=20, lr=1e-8)
+    second = torch.stack(loss_gradients).pow(2).mean(dim=0)
+    torch.testing.assert_close(ewc.importance["theta"], first + second)
+
+
 def _learner_and_triplet():
     torch.manual_seed(0)
     learner = Learner("network", DepthNet(), PoseNet(), torch.optim.Adam)
@@ -325,7 +389,9 @@ def test_mir_replays_the_most_interfered_candidate_and_leaves_the_weights_unchan
     after = parameters_of(learner)
     assert all(torch.equal(before[k], after[k]) for k in before)  # the virtual step undone
     mir.generator.set_state(generator_state)  # the same draws again, scored here
-    drawn = [s.to_triplet() for s in strategy.buffer.sample(3, "earlier", mir.generator)]
+    stored = strategy.buffer.sample(3, "earlier", mir.generator, replacement=False)
+    assert len(stored) == 2  # distinct draws: both of the two stored ones
+    drawn = [s.to_triplet() for s in stored]
     scores = interference_scores(learner, mir.loss, online, collate_triplets(drawn), mir.virtual_lr)
     assert torch.equal(batch.target[1:], drawn[int(scores.argmax())].target)
     # a candidate that is the online triplet itself: the virtual step lowers its loss
@@ -336,7 +402,7 @@ def test_mir_replays_the_most_interfered_candidate_and_leaves_the_weights_unchan
 def test_der_stores_the_outputs_it_had_and_penalises_their_drift_when_replayed():
     learner, online = _learner_and_triplet()
     der, loss = DerAddon(UnboundedBuffer(seed=0), alpha=1.0), SelfSupervisedLoss()
-    der.on_scene_start(learner, SceneInfo("s", "e", 0))
+    der.scene = SceneInfo("s", "e", 0)  # what the strategy sets before the hooks run
 
     def frame() -> float:
         batch = der.prepare_batch(learner, online, online)

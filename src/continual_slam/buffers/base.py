@@ -105,16 +105,25 @@ class ReplayBuffer(ABC):
         return True
 
     def sample(
-        self, n: int, environment: str | None = None, generator: torch.Generator | None = None
+        self,
+        n: int,
+        environment: str | None = None,
+        generator: torch.Generator | None = None,
+        replacement: bool = True,
     ) -> list[ReplaySample]:
-        """n samples drawn uniformly with replacement (from one environment if given)."""
+        """n samples drawn uniformly (from one environment if given), with replacement, or
+        without it (distinct samples; all of them, in random order, where fewer are stored)."""
         candidates = [
             e for e in self.entries if environment is None or e.environment == environment
         ]
         if not candidates:
             where = f" of environment {environment!r}" if environment else ""
             raise LookupError(f"the replay buffer holds no sample{where}")
-        picks = torch.randint(len(candidates), (n,), generator=generator or self.generator)
+        generator = generator or self.generator
+        if replacement:
+            picks = torch.randint(len(candidates), (n,), generator=generator)
+        else:
+            picks = torch.randperm(len(candidates), generator=generator)[:n]
         return [self.storage.get(candidates[i].key) for i in picks.tolist()]
 
     def purge(self) -> None:

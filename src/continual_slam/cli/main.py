@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from continual_slam.cli import listing
 from continual_slam.cli.eval import add_eval_parser
 from continual_slam.cli.live import add_live_parser
 from continual_slam.cli.results import add_results_parser
@@ -23,10 +24,7 @@ def _list(args: argparse.Namespace) -> int:
 
             entries = list_environments()
         else:
-            entries = [
-                (name, ((cls.__doc__ or "").strip().splitlines() or [""])[0])
-                for name, cls in REGISTRIES[kind].items()
-            ]
+            entries = listing.entries(kind)
         for name, summary in entries:
             print(f"  {name:<16} {summary}")
     return 0

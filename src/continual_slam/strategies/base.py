@@ -145,6 +145,7 @@ class ContinualStrategy(ABC):
         self._check_addon_states(state.get("addons", {}))
         for learner_name, addons in self.addons.items():
             for name, addon in addons.items():
+                addon.scene = self.scene
                 addon.load_scene_state_dict(
                     self.learners[learner_name], state["addons"][learner_name][name]
                 )
@@ -153,6 +154,7 @@ class ContinualStrategy(ABC):
     def run_scene_start(self, scene: SceneInfo) -> None:
         self.on_scene_start(scene)
         for learner, addon in self._attached():
+            addon.scene = scene
             addon.on_scene_start(learner, scene)
 
     def run_prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
@@ -192,6 +194,7 @@ class ContinualStrategy(ABC):
     def run_scene_end(self, scene: SceneInfo) -> None:
         for learner, addon in self._attached():
             addon.on_scene_end(learner, scene)
+            addon.scene = None
         self.on_scene_end(scene)
 
     def _attached(self) -> list[tuple[Learner, StrategyAddon]]:

@@ -33,7 +33,13 @@ def trainable_parameters(learner: Learner) -> dict[str, Tensor]:
 
 
 class StrategyAddon:
-    """Base class of add-ons; every hook defaults to doing nothing (see the module docstring)."""
+    """Base class of add-ons; every hook defaults to doing nothing (see the module docstring).
+
+    `scene`: the scene running, set by the strategy before on_scene_start and before
+    load_scene_state_dict (so an add-on resumed inside a scene knows it too), None between
+    scenes."""
+
+    scene: SceneInfo | None = None
 
     def on_attach(self, strategy, learner: Learner) -> None:
         """Once, when the strategy takes the add-on for `learner`: what it may read of the

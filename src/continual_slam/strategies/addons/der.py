@@ -28,7 +28,6 @@ from continual_slam.learning import Learner, TripletPrediction
 from continual_slam.registry import ADDONS
 from continual_slam.strategies.addons.base import StrategyAddon
 from continual_slam.strategies.addons.outputs import NetworkOutputs, network_outputs
-from continual_slam.strategies.base import SceneInfo
 
 OUTPUT_NAMES = ("disparity", "translation", "axis_angle")
 
@@ -53,12 +52,8 @@ class DerAddon(StrategyAddon):
         self.buffer = buffer
         self.alpha = alpha
         self.replay_samples = replay_samples
-        self._environment: str | None = None
         self._replayed: tuple[int, NetworkOutputs] | None = None  # (first index, stored outputs)
         self._online_outputs: NetworkOutputs | None = None
-
-    def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
-        self._environment = scene.environment
 
     def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
         self._replayed, self._online_outputs = None, None
@@ -91,7 +86,7 @@ class DerAddon(StrategyAddon):
         self._replayed, self._online_outputs = None, None
         if outputs is None or not all(torch.isfinite(o).all() for o in outputs):
             return  # the learner did not update on this frame, or its last pass faulted
-        sample = ReplaySample.from_triplet(online, self._environment)
+        sample = ReplaySample.from_triplet(online, self.scene.environment)
         sample.outputs = {
             name: output[0].cpu().float().numpy()
             for name, output in zip(OUTPUT_NAMES, outputs, strict=True)

@@ -3,10 +3,12 @@
 A quadratic penalty keeps the parameters that mattered in earlier scenes close to their values
 then:
     L_ewc = (lambda / 2) * sum_i F_i (theta_i - theta*_i)^2.
-The diagonal Fisher F is the empirical one, the mean squared gradient of the learner's loss over
-the scene's updates, so it costs no extra passes. At each scene end it is merged into the
-running Fisher, F <- gamma * F + F_scene, and theta* becomes the current weights: gamma = 1 is
-EWC with one penalty per scene summed, gamma < 1 online EWC's decaying Fisher.
+The diagonal Fisher F is the empirical one, the mean squared gradient of the learner's loss
+over the scene's updates, without the penalty's own gradient (subtracted analytically, so it
+costs no extra passes). At each scene end it is merged into the running Fisher,
+F <- gamma * F + F_scene, and theta* becomes the current weights: one anchor for all earlier
+scenes, whose Fisher is the sum of theirs with gamma = 1 (not Kirkpatrick's one anchor per
+task) and online EWC's decaying Fisher with gamma < 1 (Schwarz et al.).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from torch import Tensor
 
 from continual_slam.learning import Learner
 from continual_slam.registry import ADDONS
+from continual_slam.strategies.addons.base import trainable_parameters
 from continual_slam.strategies.addons.quadratic import QuadraticPenaltyAddon, SceneMean
 from continual_slam.strategies.base import SceneInfo
 
@@ -36,9 +39,17 @@ class EwcAddon(QuadraticPenaltyAddon):
         self._scene_fisher.reset(learner)
 
     def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
-        # The penalty's own gradient is in them too; it is zero at the anchor and small near it,
-        # and leaving it in keeps this free of a second backward pass.
-        self._scene_fisher.add({name: g.detach() ** 2 for name, g in gradients.items()})
+        # the gradients hold the penalty's own too (at lambda = 1e6 it multiplied the Fisher's
+        # trace by 22): the Fisher is of the loss without it
+        if self.penalty_active:
+            parameters = trainable_parameters(learner)
+            loss_gradients = {
+                n: g.detach() - self.penalty_gradient(n, parameters[n])
+                for n, g in gradients.items()
+            }
+        else:
+            loss_gradients = {n: g.detach() for n, g in gradients.items()}
+        self._scene_fisher.add({name: g**2 for name, g in loss_gradients.items()})
         return gradients
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:

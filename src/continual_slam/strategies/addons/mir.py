@@ -1,7 +1,8 @@
 """Maximally interfered retrieval, MIR (Aljundi et al. 2019), as the replay's sampling rule.
 
 A replaying strategy draws one stored triplet of every earlier environment uniformly. With MIR,
-`candidates` stored triplets of each earlier environment are drawn instead and the one whose
+`candidates` distinct stored triplets of each earlier environment (all where fewer are stored)
+are drawn instead, without replacement, and the one whose
 self-supervised loss a virtual step on the online triplet raises most is replayed:
     theta_v = theta - lr * grad L_online(theta),
     score(c) = L_c(theta_v) - L_c(theta),
@@ -22,7 +23,6 @@ from continual_slam.learning import Learner, forward_triplet
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.registry import ADDONS
 from continual_slam.strategies.addons.base import StrategyAddon, trainable_parameters
-from continual_slam.strategies.base import SceneInfo
 
 
 def interference_scores(
@@ -76,34 +76,37 @@ class MirAddon(StrategyAddon):
         self.virtual_lr = virtual_lr
         self.generator = torch.Generator().manual_seed(seed)
         self.buffer: ReplayBuffer | None = None
-        self._environment: str | None = None
 
     def on_attach(self, strategy, learner: Learner) -> None:
         if strategy.buffer is None:
             raise ValueError(f"mir replays: {type(strategy).__name__} has no replay buffer")
         self.buffer = strategy.buffer
 
-    def on_scene_start(self, learner: Learner, scene: SceneInfo) -> None:
-        self._environment = scene.environment
-
     def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
         """The online triplet and, per earlier environment, its most interfered candidate (in
         place of the strategy's uniform draws after index 0)."""
-        earlier = [e for e in self.buffer.environments() if e != self._environment]
+        earlier = [e for e in self.buffer.environments() if e != self.scene.environment]
         if not earlier:
             return batch
         height, width = online.target.shape[-2:]
         device = online.target.device
-        triplets = [
-            resize_triplet(sample.to_triplet(), height, width).to(device)
+        drawn = [  # distinct candidates, as the MIR authors draw them
+            [
+                resize_triplet(sample.to_triplet(), height, width).to(device)
+                for sample in self.buffer.sample(
+                    self.candidates, environment, self.generator, replacement=False
+                )
+            ]
             for environment in earlier
-            for sample in self.buffer.sample(self.candidates, environment, self.generator)
         ]
+        triplets = [triplet for per_environment in drawn for triplet in per_environment]
         scores = interference_scores(
             learner, self.loss, online, collate_triplets(triplets), self.virtual_lr
-        ).view(len(earlier), self.candidates)
-        picks = scores.argmax(dim=1).tolist()
-        chosen = [triplets[e * self.candidates + pick] for e, pick in enumerate(picks)]
+        ).split([len(per_environment) for per_environment in drawn])
+        chosen = [
+            per_environment[int(score.argmax())]
+            for per_environment, score in zip(drawn, scores, strict=True)
+        ]
         return collate_triplets([online, *chosen])
 
     def state_dict(self) -> dict:

@@ -4,7 +4,7 @@ While a scene adapts, every optimiser step adds to each parameter's running cont
     omega_k += -g_k * delta_theta_k,
 the gradient of the learner's loss without this penalty times the step's change of the
 parameter (a first-order share of the loss decrease the parameter brought). At the scene end
-    Omega_k <- Omega_k + omega_k / (Delta_k^2 + xi),   Delta_k = theta_k(end) - theta_k(start),
+    Omega_k <- Omega_k + max(omega_k / (Delta_k^2 + xi), 0),   Delta_k = theta_k(end - start),
 theta* becomes the current weights, omega restarts at zero, and later updates add
     L_si = c * sum_k Omega_k (theta_k - theta*_k)^2.
 The penalty's own gradient, 2 c Omega (theta - theta*), is subtracted before the path integral,
@@ -64,8 +64,12 @@ class SiAddon(QuadraticPenaltyAddon):
 
     def on_scene_end(self, learner: Learner, scene: SceneInfo) -> None:
         self._integrate(learner)
+        # clamped at zero as the SI authors' code does: a parameter whose steps raised the loss
+        # on balance (omega < 0) is not important, rather than rewarded for moving
         scene_importance = {
-            name: self._path[name] / ((parameter.detach() - self._scene_start[name]) ** 2 + self.xi)
+            name: (
+                self._path[name] / ((parameter.detach() - self._scene_start[name]) ** 2 + self.xi)
+            ).clamp_min(0)
             for name, parameter in trainable_parameters(learner).items()
         }
         self.consolidate(learner, scene_importance)
