@@ -2,7 +2,8 @@
 # GPU readiness, for a session lent a GPU (the device tool), in under 10 minutes:
 #   bash scripts/gpu_check.sh [OUTPUT_JSON]     (default: gpu_check.json, or $OUT/gpu_check.json)
 # 1. tests/gpu: the hand-written autograd Functions (gradcheck), the loss and its gradients
-#    against the CPU, the fast path against the naive step, all on CUDA;
+#    against the CPU, the fast path against the naive step, all on CUDA, and every add-on's run
+#    resumed on CUDA from a state loaded on the CPU;
 # 2. the benchmark at 192x640, dual, c = 5, one replay environment: the exact step (and the
 #    naive one beside it), adaptation=fast, the exact step under bfloat16 autocast, and the
 #    asynchronous mode's pose latency at the toy camera's 10 Hz;
@@ -37,7 +38,7 @@ step() {  # step NAME TIMEOUT_S COMMAND...: run it, keep its output, note a fail
     fi
 }
 
-step tests 180 env CSLAM_PARITY_DEVICE="$device" "$python" -m pytest -p no:cacheprovider -q tests/gpu
+step tests 300 env CSLAM_PARITY_DEVICE="$device" "$python" -m pytest -p no:cacheprovider -q tests/gpu
 bench=("$python" scripts/benchmark.py --device "$device" --strategy dual --cycles 5 --replay 1
     "${size[@]}" "${frames[@]}" --json)
 step exact 150 "${bench[@]}" --compare-naive

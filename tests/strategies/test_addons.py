@@ -423,3 +423,49 @@ def test_der_stores_the_outputs_it_had_and_penalises_their_drift_when_replayed()
             parameter.add_(0.01)
     moved, _ = frame()
     assert unchanged < 1e-3 < moved
+
+
+def _addon_tensors(value, seen=None) -> list[torch.Tensor]:
+    """Every tensor an add-on keeps: in its attributes, nested dicts, lists, tuples and helper
+    objects (SceneMean) and modules (a teacher), not in a replay buffer or its loss."""
+    seen = set() if seen is None else seen
+    if id(value) in seen or isinstance(value, UnboundedBuffer | SelfSupervisedLoss):
+        return []
+    seen.add(id(value))
+    if isinstance(value, torch.Tensor):
+        return [value]
+    if isinstance(value, nn.Module):
+        return [*value.parameters(), *value.buffers()]
+    if isinstance(value, dict):
+        return [t for item in value.values() for t in _addon_tensors(item, seen)]
+    if isinstance(value, list | tuple):
+        return [t for item in value for t in _addon_tensors(item, seen)]
+    if hasattr(value, "__dict__") and not isinstance(value, type):
+        return [t for item in vars(value).values() for t in _addon_tensors(item, seen)]
+    return []
+
+
+@pytest.mark.parametrize("addon", ADDONS.names())
+def test_addon_state_follows_the_learners_device_at_scene_start_and_on_resume(addon):
+    """State saved on the CPU and loaded for learners on another device (`meta` here, a GPU in
+    a run) lands on the learners' device at the next scene start and at an in-scene resume."""
+    name = f"general+network.{addon}"
+    trained = make_strategy(name)
+    run_scene(trained, tiny_scene(num_frames=4), min_distance_m=0.0, update_cycles=1)
+    state = trained.state_dict()
+    trained.run_scene_start(SceneInfo("next", "toy", 1))
+    scene_state = trained.scene_state_dict()
+    for resume in (False, True):
+        strategy = make_strategy(name)
+        for learner in strategy.learners.values():
+            learner.to("meta")
+        strategy.load_state_dict(state)
+        if resume:
+            strategy.load_scene_state_dict(scene_state)
+        else:
+            strategy.run_scene_start(SceneInfo("next", "toy", 1))
+        (kept,) = strategy.addons["network"].values()
+        tensors = _addon_tensors(vars(kept))
+        assert all(t.device.type == "meta" for t in tensors), (addon, resume)
+        if addon in ("ewc", "online_ewc", "si", "mas", "distill"):
+            assert tensors  # what it keeps between scenes, or its teacher

@@ -104,13 +104,14 @@ def run_scene(
     asynchronous=None,
     options: AdaptationOptions | None = None,
     depth_scorer=None,
+    accelerator: str = "cpu",
 ) -> OnlineAdaptationModule:
     """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
 
     fast_path: True, False (the naive step) or FastPathOptions; asynchronous: enabled
     AsynchronousOptions or None; `options` replaces the AdaptationOptions built from the
     arguments before it. With `resume` (a module's scene_checkpoint()) the scene continues at
-    its next frame."""
+    its next frame. accelerator: Lightning's ("cpu", "gpu")."""
     if isinstance(fast_path, FastPathOptions):
         reuses = fast_path
     else:
@@ -135,7 +136,8 @@ def run_scene(
         depth_scorer=depth_scorer,
     )
     trainer = L.Trainer(
-        accelerator="cpu",
+        accelerator=accelerator,
+        devices=1,
         max_epochs=1,
         logger=logger,
         callbacks=list(callbacks),

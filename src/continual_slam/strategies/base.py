@@ -145,10 +145,10 @@ class ContinualStrategy(ABC):
         self._check_addon_states(state.get("addons", {}))
         for learner_name, addons in self.addons.items():
             for name, addon in addons.items():
+                learner = self.learners[learner_name]
                 addon.scene = self.scene
-                addon.load_scene_state_dict(
-                    self.learners[learner_name], state["addons"][learner_name][name]
-                )
+                addon.load_scene_state_dict(learner, state["addons"][learner_name][name])
+                addon.follow_device(_device_of(learner))
 
     # --- what the online loop calls: the hook, then the learner's add-ons ------------------------
     def run_scene_start(self, scene: SceneInfo) -> None:
@@ -156,6 +156,7 @@ class ContinualStrategy(ABC):
         for learner, addon in self._attached():
             addon.scene = scene
             addon.on_scene_start(learner, scene)
+            addon.follow_device(_device_of(learner))
 
     def run_prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
         batch = self.prepare_batch(learner, online)
@@ -336,3 +337,9 @@ class ContinualStrategy(ABC):
 
     def load_extra_state(self, state: dict) -> None:
         """Restore what `extra_state` returned."""
+
+
+def _device_of(learner: Learner) -> torch.device:
+    """Where the learner's parameters are (the CPU for one without parameters)."""
+    parameter = next(learner.parameters(), None)
+    return torch.device("cpu") if parameter is None else parameter.device

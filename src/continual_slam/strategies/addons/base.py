@@ -20,6 +20,7 @@ between scenes) and in-scene checkpoints (`scene_state_dict`, built at scene sta
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor
 
 from continual_slam.data.types import Triplet
@@ -80,3 +81,30 @@ class StrategyAddon:
 
     def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
         """Resume inside a scene (after load_state_dict), in place of on_scene_start."""
+
+    def follow_device(self, device: torch.device) -> None:
+        """Move what the add-on keeps to its learner's `device`; the strategy calls it after
+        on_scene_start and load_scene_state_dict (saved state loads on the CPU, the learners may
+        sit on a GPU). By default every attribute that is a tensor, or a dict, list or tuple of
+        them, moves, and an attribute with a `follow_device` method of its own is asked to;
+        the rest (a replay buffer, random generators, modules built from the learner) stays."""
+        for name, value in vars(self).items():
+            if hasattr(value, "follow_device") and value is not self:
+                value.follow_device(device)
+            else:
+                setattr(self, name, tensors_to(value, device))
+
+
+def tensors_to(value, device: torch.device):
+    """`value` with the tensors in it (itself, or in nested dicts, lists and tuples) on
+    `device`: the same object where nothing had to move, anything else as it is."""
+    if isinstance(value, Tensor):
+        return value.to(device)
+    if isinstance(value, dict):
+        moved = {key: tensors_to(item, device) for key, item in value.items()}
+        return value if all(moved[key] is value[key] for key in value) else moved
+    if isinstance(value, list | tuple):
+        moved = [tensors_to(item, device) for item in value]
+        unchanged = all(new is old for new, old in zip(moved, value, strict=True))
+        return value if unchanged else type(value)(moved)
+    return value

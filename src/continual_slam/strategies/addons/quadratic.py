@@ -87,3 +87,6 @@ class SceneMean:
     def load_state_dict(self, state: dict) -> None:
         self.sums = {k: v.clone() for k, v in state["sums"].items()}
         self.count = int(state["count"])
+
+    def follow_device(self, device: torch.device) -> None:
+        self.sums = {k: v.to(device) for k, v in self.sums.items()}
