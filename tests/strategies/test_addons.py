@@ -469,3 +469,55 @@ def test_addon_state_follows_the_learners_device_at_scene_start_and_on_resume(ad
         assert all(t.device.type == "meta" for t in tensors), (addon, resume)
         if addon in ("ewc", "online_ewc", "si", "mas", "distill"):
             assert tensors  # what it keeps between scenes, or its teacher
+
+
+BATCH_ROLES = {name for name in ADDONS.names() if ADDONS.get(name).batch_role is not None}
+ORDERED_PAIRS = [(a, b) for a in ADDONS.names() for b in ADDONS.names() if a != b]
+
+
+def _pair_strategy(first: str, second: str):
+    return make_strategy(f"general+network.{first}+network.{second}")
+
+
+def _runs_cleanly(strategy) -> None:
+    before = parameters_of(strategy.learners["network"])
+    for index, environment in enumerate(("a", "b")):  # the second scene replays the first
+        module = run_scene(
+            strategy,
+            tiny_scene(seed=index, environment=environment, num_frames=4),
+            index=index,
+            min_distance_m=0.0,
+            update_cycles=1,
+        )
+        assert module.nonfinite_updates == 0
+    after = parameters_of(strategy.learners["network"])
+    assert any(not torch.equal(before[k], after[k]) for k in before)
+
+
+@pytest.mark.parametrize("first, second", ORDERED_PAIRS)
+def test_every_ordered_pair_of_addons_builds_or_is_refused_naming_both(first, second):
+    try:
+        _pair_strategy(first, second)
+    except ValueError as error:
+        assert f"{first!r} and {second!r}" in str(error), error
+        assert {first, second} <= BATCH_ROLES  # only add-ons that rebuild the batch conflict
+
+
+@pytest.mark.parametrize(
+    "first, second",
+    [
+        pytest.param(
+            a, b, marks=[] if {a, b} <= BATCH_ROLES else pytest.mark.slow, id=f"{a}-then-{b}"
+        )
+        for a, b in ORDERED_PAIRS
+    ],
+)
+def test_every_accepted_pair_of_addons_adapts_without_faults(first, second):
+    """Two scenes (the second replays the first) without a non-finite update (before, DER
+    then MIR gave NaN on every update); the pairs of batch-changing add-ons run by default,
+    the others (penalties and gradients only) slow-marked."""
+    try:
+        strategy = _pair_strategy(first, second)
+    except ValueError:
+        pytest.skip("refused when built (the test above)")
+    _runs_cleanly(strategy)

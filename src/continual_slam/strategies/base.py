@@ -219,7 +219,10 @@ class ContinualStrategy(ABC):
                 )
             if by_name:
                 checked[str(learner_name)] = {str(k): v for k, v in by_name.items()}
+        from continual_slam.strategies.addons.base import check_addon_order  # imports this
+
         for learner_name, by_name in checked.items():
+            check_addon_order(learner_name, by_name)
             for addon in by_name.values():
                 addon.on_attach(self, self.learners[learner_name])
         return checked

@@ -42,6 +42,8 @@ def project_gradients(
 class AGemAddon(StrategyAddon):
     """A-GEM (Chaudhry et al. 2019): online gradients projected not to raise the replay loss."""
 
+    batch_role = "replay_as_memory"
+
     def __init__(self) -> None:
         self._reference: dict[str, Tensor] | None = None
         self.projections = 0  # steps whose gradient was projected, over the run

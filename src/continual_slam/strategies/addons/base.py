@@ -41,6 +41,12 @@ class StrategyAddon:
     scenes."""
 
     scene: SceneInfo | None = None
+    #: what the add-on does to the learner's batch: None (nothing), "replaces_replay" (rebuilds
+    #: the strategy's replayed samples: MIR), "appends" (adds samples of its own after the batch
+    #: it is given, indexing them: DER), "replay_as_memory" (takes every sample after the online
+    #: one as its memory and trains on the online one: A-GEM); `check_addon_order` refuses the
+    #: orders in which one would break another
+    batch_role: str | None = None
 
     def on_attach(self, strategy, learner: Learner) -> None:
         """Once, when the strategy takes the add-on for `learner`: what it may read of the
@@ -108,3 +114,28 @@ def tensors_to(value, device: torch.device):
         unchanged = all(new is old for new, old in zip(moved, value, strict=True))
         return value if unchanged else type(value)(moved)
     return value
+
+
+#: (role of an earlier add-on, role of a later one on the same learner) that cannot work, and why
+_CONFLICTS = {
+    ("appends", "replaces_replay"): "{b} rebuilds the batch's replayed samples and would drop "
+    "the samples {a} appended (list {b} before {a})",
+    ("appends", "replay_as_memory"): "{b} would take the samples {a} appends (of the current "
+    "environment too) for its memory and not train on them",
+    ("replay_as_memory", "appends"): "{a} would take the samples {b} appends (of the current "
+    "environment too) for its memory and not train on them",
+}
+
+
+def check_addon_order(learner_name: str, addons: dict[str, StrategyAddon]) -> None:
+    """Raise ValueError naming both add-ons where a learner's add-ons, in their listed order,
+    would break one another's batch (their `batch_role`s); every other order works."""
+    listed = list(addons.items())
+    for position, (first, earlier) in enumerate(listed):
+        for second, later in listed[position + 1 :]:
+            reason = _CONFLICTS.get((earlier.batch_role, later.batch_role))
+            if reason is not None:
+                raise ValueError(
+                    f"add-ons {first!r} and {second!r} on learner {learner_name!r} do not "
+                    f"combine in this order: " + reason.format(a=first, b=second)
+                )

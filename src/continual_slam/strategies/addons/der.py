@@ -44,6 +44,8 @@ class DerAddon(StrategyAddon):
     buffer: the add-on's own replay buffer (in memory); alpha: the drift penalty's weight;
     replay_samples: stored samples added to each frame's batch."""
 
+    batch_role = "appends"
+
     def __init__(self, buffer: ReplayBuffer, alpha: float = 0.3, replay_samples: int = 1) -> None:
         if alpha < 0 or replay_samples < 1:
             raise ValueError("alpha must be >= 0 and replay_samples >= 1")

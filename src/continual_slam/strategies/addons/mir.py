@@ -62,6 +62,8 @@ class MirAddon(StrategyAddon):
     candidates: drawn per earlier environment; virtual_lr: the virtual step's size; seed: of
     the draws. It reads the replay buffer of the strategy it is attached to."""
 
+    batch_role = "replaces_replay"
+
     def __init__(
         self,
         loss: SelfSupervisedLoss,
