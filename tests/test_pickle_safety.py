@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from omegaconf import open_dict
-from tests.testing.configs import compose_config
+from tests.testing.configs import tiny_pretraining_config
 
 from continual_slam.buffers.storage import DiskStorage
 from continual_slam.cli.pretrain import run_pretraining
@@ -80,20 +79,7 @@ def test_a_crafted_pickle_is_refused_by_name_and_its_code_never_runs(tmp_path: P
 
 
 def test_a_pretraining_resume_refuses_a_crafted_checkpoint_by_name(tmp_path: Path):
-    cfg = compose_config(
-        "pretrain",
-        [
-            "experiment=smoke",
-            "logger=none",
-            "data.batch_size=2",
-            "dataset.num_frames=4",
-            "trainer.max_epochs=1",
-            "log_images_every_n_steps=0",
-            "resume=true",
-        ],
-    )
-    with open_dict(cfg):
-        cfg.trainer.enable_progress_bar = False
+    cfg = tiny_pretraining_config(epochs=1, resume=True)
     marker = tmp_path / "ran"
     checkpoint = _craft(tmp_path / "run" / "checkpoints" / "last.ckpt", marker)
     with pytest.raises(

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 from omegaconf import open_dict
-from tests.testing.configs import compose_config
+from tests.testing.configs import compose_config, tiny_pretraining_config
 from tests.testing.state import assert_same_state
 
 from continual_slam.cli.pretrain import run_pretraining
@@ -109,32 +109,13 @@ def test_the_first_steps_train_without_the_automask(tmp_path: Path):
     assert fractions[:2] == [1.0, 1.0] and max(fractions[2:]) < 1.0, fractions
 
 
-def _resume_config(epochs: int, resume: bool):
-    """Two steps of two shuffled, augmented triplets per epoch."""
-    cfg = compose_config(
-        "pretrain",
-        [
-            "experiment=smoke",
-            "logger=none",
-            "data.batch_size=2",
-            "dataset.num_frames=4",
-            f"trainer.max_epochs={epochs}",
-            "log_images_every_n_steps=0",
-            f"resume={str(resume).lower()}",
-        ],
-    )
-    with open_dict(cfg):
-        cfg.trainer.enable_progress_bar = False
-    return cfg
-
-
 def test_a_pretraining_resumed_from_its_last_checkpoint_ends_as_the_uninterrupted_one(
     tmp_path: Path,
 ):
-    uninterrupted = run_pretraining(_resume_config(2, False), tmp_path / "whole")
+    uninterrupted = run_pretraining(tiny_pretraining_config(2, False), tmp_path / "whole")
     stopped = tmp_path / "stopped"
-    run_pretraining(_resume_config(1, False), stopped)  # as if killed after epoch 1
-    resumed = run_pretraining(_resume_config(2, True), stopped)
+    run_pretraining(tiny_pretraining_config(1, False), stopped)  # as if killed after epoch 1
+    resumed = run_pretraining(tiny_pretraining_config(2, True), stopped)
     expected, got = (torch.load(w, weights_only=True) for w in (uninterrupted, resumed))
     for net in ("depth_net", "pose_net"):
         assert_same_state(expected[net], got[net], net)

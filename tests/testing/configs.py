@@ -22,3 +22,25 @@ def config_options(group: str) -> list[str]:
     installed plugins add through a SearchPathPlugin."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return sorted(GlobalHydra.instance().config_loader().get_group_options(group))
+
+
+def tiny_pretraining_config(epochs: int, resume: bool) -> DictConfig:
+    """`--config-name pretrain` on the smoke scenes: two steps of two shuffled, augmented
+    triplets per epoch, no logger, no progress bar."""
+    from omegaconf import open_dict
+
+    cfg = compose_config(
+        "pretrain",
+        [
+            "experiment=smoke",
+            "logger=none",
+            "data.batch_size=2",
+            "dataset.num_frames=4",
+            f"trainer.max_epochs={epochs}",
+            "log_images_every_n_steps=0",
+            f"resume={str(resume).lower()}",
+        ],
+    )
+    with open_dict(cfg):
+        cfg.trainer.enable_progress_bar = False
+    return cfg
