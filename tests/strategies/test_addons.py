@@ -521,3 +521,22 @@ def test_every_accepted_pair_of_addons_adapts_without_faults(first, second):
     except ValueError:
         pytest.skip("refused when built (the test above)")
     _runs_cleanly(strategy)
+
+
+def test_agem_reports_its_projected_and_constrained_steps_per_frame_and_per_scene():
+    from continual_slam.evaluation.frame_diagnostics import addon_count_totals, frames_table
+
+    strategy = make_strategy("general_agem")
+    agem = strategy.addons["network"]["agem"]
+    run_scene(strategy, tiny_scene(seed=0, environment="a", num_frames=4), min_distance_m=0.0)
+    assert agem.constrained_steps == 0  # nothing replayed in the first environment
+    module = run_scene(
+        strategy, tiny_scene(seed=1, environment="b", num_frames=4), index=1, min_distance_m=0.0
+    )
+    totals = addon_count_totals(module.frame_records)
+    # two triplets (frames 2 and 3), two update cycles each, all constrained by the replay
+    assert totals["network_agem_constrained_steps"] == agem.constrained_steps == 4
+    assert 0 <= totals["network_agem_projected_steps"] == agem.projections <= 4
+    columns, rows = frames_table(module.frame_records, ["network"])
+    column = columns.index("network_agem_constrained_steps")
+    assert [row[column] for row in rows] == [None, None, 2, 2]

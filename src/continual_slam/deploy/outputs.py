@@ -20,6 +20,7 @@ from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.deploy.depth_evaluation import DepthForgetting
 from continual_slam.evaluation.depth_metrics import summarise_depth_scores
 from continual_slam.evaluation.frame_diagnostics import (
+    addon_count_totals,
     frames_table,
     mean_update_steps,
     plot_frame_diagnostics,
@@ -153,6 +154,7 @@ def write_scene_outputs(
         **module.input_guard.counts,
         "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
         "update_steps_mean": mean_update_steps(module.frame_records),
+        **addon_count_totals(module.frame_records),
         **summarise_depth_scores([r.depth_score for r in module.frame_records if r.depth_score]),
         "wall_seconds": wall_s,
         **module.async_summary(),

@@ -49,7 +49,8 @@ class FrameRecord:
     (frame t-1 of the triplet); losses: per adapting learner, keyed by its name; step_seconds:
     wall time of the frame's step (pose, updates and SLAM backend); gt_step_*: the same step
     from the ground truth; depth_score: the median depth's map scored against the scene's
-    ground-truth depth (None without one).
+    ground-truth depth (None without one); addon_counts: how much each add-on counter
+    (`ContinualStrategy.addon_counters`) rose over the frame's updates.
     """
 
     frame_index: int
@@ -65,6 +66,7 @@ class FrameRecord:
     gt_step_translation_m: float | None = None
     gt_step_rotation_deg: float | None = None
     depth_score: DepthScore | None = None
+    addon_counts: dict[str, int] = field(default_factory=dict)
 
     @property
     def used(self) -> bool:
@@ -92,6 +94,15 @@ def mean_update_steps(records: Sequence[FrameRecord]) -> dict[str, float]:
             if losses.steps is not None:
                 steps.setdefault(name, []).append(losses.steps)
     return {name: float(np.mean(values)) for name, values in steps.items()}
+
+
+def addon_count_totals(records: Sequence[FrameRecord]) -> dict[str, int]:
+    """Each add-on counter's rise over the scene (the frames' addon_counts summed)."""
+    totals: dict[str, int] = {}
+    for record in records:
+        for key, count in record.addon_counts.items():
+            totals[key] = totals.get(key, 0) + int(count)
+    return totals
 
 
 def step_motion(T_prev_cur: np.ndarray) -> tuple[float, float]:
@@ -157,7 +168,8 @@ def frames_table(
     `abs_rel`, `abs_rel_median_scaled`, `depth_scale_factor` (of the depth the row's
     median_depth_m describes), the loss columns `<learner>_loss_first_cycle` /
     `<learner>_loss_last_cycle` and the optimiser steps `<learner>_update_steps` in the order
-    of `learners`.
+    of `learners`, and a column per add-on counter the records hold (`<learner>_<addon>_<name>`,
+    the frame's rise; empty for a frame without updates).
 
     Raises ValueError for records that cannot come from one scene: frame indices not
     increasing, an unknown skip reason, a skipped frame with a step, loss or depth, or a loss of
@@ -165,7 +177,8 @@ def frames_table(
     columns = [*_LEADING, *_DEPTH]
     for name in learners:
         columns += [f"{name}_loss_first_cycle", f"{name}_loss_last_cycle", f"{name}_update_steps"]
-    columns.append("step_seconds")
+    counters = sorted({key for record in records for key in record.addon_counts})
+    columns += [*counters, "step_seconds"]
     rows, previous = [], None
     for record in records:
         where = f"frame record {record.frame_index}"
@@ -197,6 +210,7 @@ def frames_table(
         for name in learners:
             losses = record.losses.get(name)
             row += [None] * 3 if losses is None else [losses.first, losses.last, losses.steps]
+        row += [record.addon_counts.get(key) for key in counters]
         row.append(record.step_seconds)
         rows.append(row)
     return columns, rows

@@ -6,7 +6,7 @@ import logging
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import lightning as L
 import numpy as np
@@ -61,10 +61,12 @@ class FrameUpdate:
     losses: dict[str, CycleLosses]
     median_depth_m: float | None
     depth: tuple[int, torch.Tensor] | None = None
+    addon_counts: dict[str, int] = field(default_factory=dict)
 
     def fill(self, record: FrameRecord) -> None:
         record.losses = self.losses
         record.median_depth_m = self.median_depth_m
+        record.addon_counts = self.addon_counts
 
 
 class NumericalFaultError(RuntimeError):
@@ -345,8 +347,10 @@ class OnlineAdaptationModule(L.LightningModule):
         """Update cycles on the online triplet of the scene's frames `frames` (t-2, t-1, t),
         their losses and depth filled into the record; the odometry step T_prev_cur (4, 4) of
         frame t and the learners' metrics."""
+        counted = self.strategy.addon_counters()
         update = self._update_learners(online, frames, lightning_hooks=True)
         self.strategy.run_after_frame(online)
+        update.addon_counts = _counts_since(counted, self.strategy.addon_counters())
         update.fill(record)
         self._score_depth(record, update.depth or self._predict_depth(online, frames))
         self.last_depth = update.depth or self.last_depth
@@ -464,8 +468,10 @@ class OnlineAdaptationModule(L.LightningModule):
         step = self.stream_step_offset + self.frames_total
 
         def update() -> None:
+            counted = self.strategy.addon_counters()
             result = self._update_learners(online, frames, lightning_hooks=False)
             self.strategy.run_after_frame(online)
+            result.addon_counts = _counts_since(counted, self.strategy.addon_counters())
             self._snapshot.refresh(self.strategy.odometry_learner().pose_net, number)
             self.frames_adapted_behind += 1
             result.metrics["adapt/pose_lag_frames"] = float(number - weights_frame)
@@ -604,6 +610,11 @@ def _camera_metrics(record: FrameRecord) -> dict[str, float]:
         "adapt/step_seconds": record.step_seconds,
     }
     return {key: float(value) for key, value in values.items()}
+
+
+def _counts_since(before: dict[str, int], now: dict[str, int]) -> dict[str, int]:
+    """How much each add-on counter rose."""
+    return {key: now[key] - before.get(key, 0) for key in now}
 
 
 def _learning_metrics(record: FrameRecord) -> dict[str, float]:

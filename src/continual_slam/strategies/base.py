@@ -198,6 +198,15 @@ class ContinualStrategy(ABC):
             addon.scene = None
         self.on_scene_end(scene)
 
+    def addon_counters(self) -> dict[str, int]:
+        """Every add-on's counters over the run, as `<learner>_<addon>_<counter>`."""
+        return {
+            f"{learner_name}_{name}_{key}": int(value)
+            for learner_name, addons in self.addons.items()
+            for name, addon in addons.items()
+            for key, value in addon.counters().items()
+        }
+
     def _attached(self) -> list[tuple[Learner, StrategyAddon]]:
         return [
             (self.learners[name], addon)

@@ -47,6 +47,7 @@ class AGemAddon(StrategyAddon):
     def __init__(self) -> None:
         self._reference: dict[str, Tensor] | None = None
         self.projections = 0  # steps whose gradient was projected, over the run
+        self.constrained_steps = 0  # steps with replayed triplets to constrain them
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         """Takes g_ref from the replayed samples' losses and returns what turns the batch's
@@ -72,10 +73,15 @@ class AGemAddon(StrategyAddon):
         self._reference = None
         projected = project_gradients(gradients, reference)
         self.projections += projected is not gradients
+        self.constrained_steps += 1
         return projected
 
+    def counters(self) -> dict[str, int]:
+        return {"projected_steps": self.projections, "constrained_steps": self.constrained_steps}
+
     def state_dict(self) -> dict:
-        return {"projections": self.projections}
+        return {"projections": self.projections, "constrained_steps": self.constrained_steps}
 
     def load_state_dict(self, state: dict) -> None:
         self.projections = int(state["projections"])
+        self.constrained_steps = int(state.get("constrained_steps", 0))

@@ -88,6 +88,12 @@ class StrategyAddon:
     def load_scene_state_dict(self, learner: Learner, state: dict) -> None:
         """Resume inside a scene (after load_state_dict), in place of on_scene_start."""
 
+    def counters(self) -> dict[str, int]:
+        """Counts the add-on keeps over the run (e.g. A-GEM's projected steps), by name: the
+        online loop records each frame's increase (frames.csv `<learner>_<addon>_<name>`) and
+        each scene's sum (metrics.json)."""
+        return {}
+
     def follow_device(self, device: torch.device) -> None:
         """Move what the add-on keeps to its learner's `device`; the strategy calls it after
         on_scene_start and load_scene_state_dict (saved state loads on the CPU, the learners may
