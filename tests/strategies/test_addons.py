@@ -254,13 +254,7 @@ def _ewc_scene(ewc, learner: _Quadratic, steps: int, lr: float) -> list[torch.Te
     loss_gradients = []
     for _ in range(steps):
         learner.zero_grad()
-        loss = learner.loss()
-        if ewc.penalty_active:
-            loss = (
-                loss
-                + ewc.weight
-                * (ewc.importance["theta"] * (learner.theta - ewc.anchor["theta"]) ** 2).sum()
-            )
+        loss = learner.loss() + (ewc.penalty(learner) if ewc.penalty_active else 0)
         loss_gradients.append((learner.a * (learner.theta - learner.c)).detach().clone())
         loss.backward()
         ewc.after_backward(learner, {"theta": learner.theta.grad})
@@ -290,6 +284,47 @@ def test_ewc_fisher_is_the_mean_squared_gradient_of_the_loss_without_its_penalty
     loss_gradients = _ewc_scene(ewc, learner, steps=20, lr=1e-8)
     second = torch.stack(loss_gradients).pow(2).mean(dim=0)
     torch.testing.assert_close(ewc.importance["theta"], first + second)
+
+
+def test_ewc_separate_keeps_each_scenes_anchor_and_fisher_and_sums_their_penalties():
+    """Kirkpatrick's EWC: after two scenes the penalty is the sum of two quadratics, each at
+    its scene's anchor with its scene's (analytic) Fisher; the online mode keeps one anchor."""
+    from continual_slam.strategies.addons import EwcAddon
+
+    learner, ewc = _Quadratic(), EwcAddon(ewc_lambda=2.0, mode="separate")
+    fishers, anchors = [], []
+    for start in ([0.0, 0.0, 0.0], [-1.0, 1.0, 0.5]):
+        with torch.no_grad():
+            learner.theta.copy_(torch.tensor(start, dtype=torch.float64))
+        loss_gradients = _ewc_scene(ewc, learner, steps=30, lr=0.05)
+        fishers.append(torch.stack(loss_gradients).pow(2).mean(dim=0))
+        anchors.append(learner.theta.detach().clone())
+    assert len(ewc.scene_penalties) == 2 and not ewc.importance
+    for kept, fisher, anchor in zip(ewc.scene_penalties, fishers, anchors, strict=True):
+        torch.testing.assert_close(kept["fisher"]["theta"], fisher)
+        torch.testing.assert_close(kept["anchor"]["theta"], anchor)
+    with torch.no_grad():
+        learner.theta.copy_(torch.tensor([0.3, -0.2, 1.0], dtype=torch.float64))
+    expected = sum(
+        (f * (learner.theta.detach() - a) ** 2).sum() for f, a in zip(fishers, anchors, strict=True)
+    )
+    torch.testing.assert_close(ewc.penalty(learner), 0.5 * 2.0 * expected)
+
+
+def test_ewc_separate_drops_the_oldest_scenes_beyond_its_byte_budget():
+    from continual_slam.strategies.addons import EwcAddon
+
+    learner = _Quadratic()
+    one_scene = 2 * learner.theta.nbytes  # a Fisher and an anchor of one parameter vector
+    ewc = EwcAddon(mode="separate", max_bytes=2 * one_scene)
+    for _ in range(3):
+        _ewc_scene(ewc, learner, steps=5, lr=0.05)
+    assert len(ewc.scene_penalties) == 2 and ewc.dropped_scenes == 1
+    assert ewc.counters() == {"scenes_kept": 2, "scenes_dropped": 1}
+    with pytest.raises(ValueError, match="less than one scene's Fisher and anchor"):
+        make_strategy("expert+network.ewc", ewc={"mode": "separate", "max_bytes": 16})
+    with pytest.raises(ValueError, match="mode must be one of"):
+        EwcAddon(mode="per_task")
 
 
 def _learner_and_triplet():

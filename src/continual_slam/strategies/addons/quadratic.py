@@ -27,12 +27,17 @@ class QuadraticPenaltyAddon(StrategyAddon):
         self.anchor: dict[str, Tensor] = {}  # theta*
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
-        penalty = prediction.terms.total.new_zeros(())
         if not self.penalty_active:
-            return penalty
-        for name, parameter in trainable_parameters(learner).items():
-            penalty = penalty + (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
-        return self.weight * penalty
+            return prediction.terms.total.new_zeros(())
+        return self.penalty(learner)
+
+    def penalty(self, learner: Learner) -> Tensor:
+        """The penalty at the learner's weights now (while `penalty_active`)."""
+        terms = (
+            (self.importance[name] * (parameter - self.anchor[name]) ** 2).sum()
+            for name, parameter in trainable_parameters(learner).items()
+        )
+        return self.weight * summed_in_order(terms)
 
     @property
     def penalty_active(self) -> bool:
@@ -58,6 +63,15 @@ class QuadraticPenaltyAddon(StrategyAddon):
     def load_state_dict(self, state: dict) -> None:
         self.importance = {k: v.clone() for k, v in state["importance"].items()}
         self.anchor = {k: v.clone() for k, v in state["anchor"].items()}
+
+
+def summed_in_order(terms) -> Tensor:
+    """The terms' sum, added one after another (the order, and so the rounding, of a plain
+    loop: the penalties' values do not depend on how they are written)."""
+    total = None
+    for term in terms:
+        total = term if total is None else total + term
+    return total
 
 
 class SceneMean:
