@@ -58,7 +58,7 @@ def test_list_strategies_gives_every_strategy_yaml_a_whole_sentence(capsys):
         if bases:
             assert listed[path.stem].startswith((f"{bases[0]} + ", f"= {bases[0]}:")), path.stem
     assert listed["ewc"].startswith(
-        "expert + ewc add-on on network (ewc_lambda 100, fisher_decay 1): B_expert with elastic"
+        "expert + ewc add-on on network (ewc_lambda 100, fisher_decay 1, mode online): B_expert"
     )
     assert listed["dual_ewc"].startswith("dual + ewc add-on on generalizer (ewc_lambda 100")
     assert listed["replay"].startswith("= general: Pure replay")
