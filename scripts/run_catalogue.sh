@@ -23,7 +23,7 @@ run fixed 2 'protocol.strategies=[fixed]'
 # two halves of about equal cost (per replicate: dual, dual_ewc cost about twice general)
 run first 1 'protocol.strategies=[dual,dual_ewc,expert_distill,general_der]' &
 first=$!
-run second 1 'protocol.strategies=[general,general_si,general_mas,general_agem]' &
+run second 1 'protocol.strategies=[general,general_si,general_mas,general_agem,general_agem_unprojected]' &
 second=$!
 status=0
 wait "$first" || status=$?

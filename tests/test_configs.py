@@ -78,6 +78,7 @@ STRATEGY_PRESETS = {
     "general_si": "general",
     "general_mas": "general",
     "general_agem": "general",
+    "general_agem_unprojected": "general",
     "general_der": "general",
     "expert_distill": "expert",
 }
@@ -137,3 +138,5 @@ def test_a_strategy_preset_builds_its_strategy_with_its_addons(preset):
         learner, addon = spec.split(".")
         expected.setdefault(learner, []).append(addon)
     assert {k: list(v) for k, v in strategy.addons.items()} == expected
+    if preset == "general_agem_unprojected":
+        assert strategy.addons["network"]["agem"].project is False

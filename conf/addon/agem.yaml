@@ -3,3 +3,4 @@
 # its batch does not increase (one more backward pass per update cycle).
 #   python train.py strategy=general +addon@strategy.addons.network.agem=agem
 _target_: continual_slam.strategies.addons.AGemAddon
+project: true               # false: the online loss alone without the projection (an ablation)

@@ -19,6 +19,7 @@ protocol:
     - general_si
     - general_mas
     - general_agem
+    - general_agem_unprojected  # A-GEM's online-loss-only training without its projection
     - general_der
     - expert_distill
     - fixed            # no adaptation: the pre-trained networks as they are

@@ -575,3 +575,21 @@ def test_agem_reports_its_projected_and_constrained_steps_per_frame_and_per_scen
     columns, rows = frames_table(module.frame_records, ["network"])
     column = columns.index("network_agem_constrained_steps")
     assert [row[column] for row in rows] == [None, None, 2, 2]
+
+
+def test_agem_without_projection_trains_on_the_online_loss_and_keeps_its_gradients():
+    """The ablation: the online triplet's loss alone is back-propagated (as A-GEM does), and no
+    step is projected or even constrained."""
+    from continual_slam.strategies.addons import AGemAddon
+
+    learner, online = _learner_and_triplet()
+    replayed = SceneTriplets([tiny_scene(seed=5, num_frames=3)])[0]
+    batch = collate_triplets([online, replayed])
+    loss = SelfSupervisedLoss(automask=False)
+    prediction = forward_triplet(learner.depth_net, learner.pose_net, loss, batch)
+    unprojected = AGemAddon(project=False)
+    total = prediction.terms.total + unprojected.extra_loss(learner, batch, prediction)
+    torch.testing.assert_close(total, prediction.terms.total_per_sample[0])
+    gradients = {"w": torch.ones(3)}
+    assert unprojected.after_backward(learner, gradients) is gradients
+    assert unprojected.counters() == {"projected_steps": 0, "constrained_steps": 0}

@@ -36,6 +36,7 @@ PRESETS = {
     "general_si": "general+network.si",
     "general_mas": "general+network.mas",
     "general_agem": "general+network.agem",
+    "general_agem_unprojected": "general+network.agem",
     "general_der": "general+network.der",
     "expert_distill": "expert+network.distill",
 }

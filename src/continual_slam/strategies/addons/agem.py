@@ -9,7 +9,9 @@ that is back-propagated becomes the online triplet's alone, and its gradient g b
 so that, to first order, a step along -g does not increase the loss on the replayed triplets
 (the optimiser, Adam by default, steps on the projected gradient); a gradient that agrees with
 g_ref is kept. The dot products run over all adapting parameters
-together. Without replayed triplets (the first scene) nothing changes.
+together. Without replayed triplets (the first scene) nothing changes. With `project=False`
+the learner still trains on the online triplet alone but its gradient is never projected: that
+ablation separates the two things the add-on changes against plain replay.
 """
 
 from __future__ import annotations
@@ -40,11 +42,14 @@ def project_gradients(
 
 @ADDONS.register("agem")
 class AGemAddon(StrategyAddon):
-    """A-GEM (Chaudhry et al. 2019): online gradients projected not to raise the replay loss."""
+    """A-GEM (Chaudhry et al. 2019): online gradients projected not to raise the replay loss.
+    project: false keeps the online-loss-only training and leaves the gradients alone (the
+    ablation that separates A-GEM's two effects)."""
 
     batch_role = "replay_as_memory"
 
-    def __init__(self) -> None:
+    def __init__(self, project: bool = True) -> None:
+        self.project = project  # false: the ablation that trains on the online loss alone
         self._reference: dict[str, Tensor] | None = None
         self.projections = 0  # steps whose gradient was projected, over the run
         self.constrained_steps = 0  # steps with replayed triplets to constrain them
@@ -56,6 +61,8 @@ class AGemAddon(StrategyAddon):
         self._reference = None
         if batch.batch_size < 2:
             return per_sample.new_zeros(())
+        if not self.project:  # the online triplet's loss alone, no reference gradient
+            return per_sample[0] - prediction.terms.total
         parameters = trainable_parameters(learner)
         replay_gradients = torch.autograd.grad(
             per_sample[1:].mean(), list(parameters.values()), retain_graph=True, allow_unused=True
