@@ -84,7 +84,7 @@ def _json_value(value: Any) -> Any:
     if value is None or isinstance(value, bool | int | float | str):
         return value
     if isinstance(value, Mapping | list | tuple):  # empty
-        return type(value)() if not isinstance(value, tuple) else []
+        return {} if isinstance(value, Mapping) else []
     return repr(value)
 
 

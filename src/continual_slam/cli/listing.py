@@ -166,10 +166,8 @@ def composition(base: str, base_node: dict, node: dict) -> str:
 def _strategy_description(name: str, raw: Any, text: str) -> str:
     target = raw.get("_target_") if isinstance(raw, dict) else None
     if target:
-        try:
+        with contextlib.suppress(ImportError, ValueError, AttributeError):  # then by name
             return docstring_summary(get_class(target))
-        except (ImportError, ValueError, AttributeError):
-            pass
     if name in STRATEGIES:
         return docstring_summary(STRATEGIES.get(name))
     return first_sentence(header_comment(text))

@@ -127,17 +127,20 @@ def read_speed_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0], table[:, 1]
 
 
+def _all_numbers(cells: list[str]) -> bool:
+    try:
+        [float(cell) for cell in cells]
+    except ValueError:
+        return False
+    return True
+
+
 def _speed_columns(path: Path, line_number: int, line: str) -> tuple[int, int] | None:
     """The positions of timestamp_s and speed_mps named by a header line; None when the line
     is a row of two numbers (no header)."""
     cells = [cell.strip() for cell in line.split(",")]
-    try:
-        [float(cell) for cell in cells]
-    except ValueError:
-        pass
-    else:
-        if len(cells) == 2:
-            return None
+    if len(cells) == 2 and _all_numbers(cells):
+        return None
     missing = [name for name in SPEED_COLUMNS if name not in cells]
     if not missing:
         return cells.index(SPEED_COLUMNS[0]), cells.index(SPEED_COLUMNS[1])
