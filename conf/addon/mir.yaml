@@ -6,4 +6,5 @@
 _target_: continual_slam.strategies.addons.MirAddon
 candidates: 3               # stored triplets drawn per earlier environment
 virtual_lr: 1.0e-4          # size of the virtual gradient step
+score_dtype: float64        # the step and the candidates' losses: float64, or float32 (cheaper, rounded)
 seed: 0                     # the draws' random generator

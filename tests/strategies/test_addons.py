@@ -434,6 +434,48 @@ def test_mir_replays_the_most_interfered_candidate_and_leaves_the_weights_unchan
     assert float(itself[0]) < 0
 
 
+def test_mir_scores_match_the_first_order_change_of_each_candidates_loss():
+    # for a small step the score is -lr * <grad L_online, grad L_c>; in float32 the difference of
+    # two nearly equal losses is off by up to several times at this step (measured: x0.56 - x3.8)
+    learner, online = _learner_and_triplet()
+    loss = SelfSupervisedLoss(automask=False)
+    others = [SceneTriplets([tiny_scene(seed=seed, num_frames=3)])[0] for seed in (4, 5)]
+    candidates = collate_triplets([online, *others])
+    parameters = trainable_parameters(learner)
+
+    def gradient(triplet, index=None):
+        terms = forward_triplet(learner.depth_net, learner.pose_net, loss, triplet).terms
+        value = terms.total if index is None else terms.total_per_sample[index]
+        return torch.autograd.grad(value, list(parameters.values()), allow_unused=True)
+
+    online_gradient = gradient(online)
+    first_order = torch.tensor(
+        [
+            -sum(
+                float((g.double() * c.double()).sum())
+                for g, c in zip(online_gradient, gradient(candidates, index), strict=True)
+                if g is not None and c is not None
+            )
+            for index in range(candidates.batch_size)
+        ],
+        dtype=torch.float64,
+    )
+    virtual_lr = 1e-5
+    scores = interference_scores(learner, loss, online, candidates, virtual_lr).double()
+    torch.testing.assert_close(scores, virtual_lr * first_order, rtol=1e-2, atol=0.0)
+
+
+def test_mir_scores_see_one_auto_mask_noise_before_and_after_the_step():
+    # the auto-mask's tie-breaking noise, drawn anew for each forward, swamped the scores
+    learner, online = _learner_and_triplet()
+    candidates = collate_triplets([SceneTriplets([tiny_scene(seed=4, num_frames=3)])[0], online])
+    global_state = torch.get_rng_state()
+    first = interference_scores(learner, SelfSupervisedLoss(), online, candidates, 1e-4)
+    again = interference_scores(learner, SelfSupervisedLoss(), online, candidates, 1e-4)
+    assert torch.equal(first, again)
+    assert torch.equal(torch.get_rng_state(), global_state)
+
+
 def test_der_stores_the_outputs_it_had_and_penalises_their_drift_when_replayed():
     learner, online = _learner_and_triplet()
     der, loss = DerAddon(UnboundedBuffer(seed=0), alpha=1.0), SelfSupervisedLoss()

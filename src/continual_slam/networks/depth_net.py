@@ -9,6 +9,7 @@ from torch import Tensor, nn
 
 from continual_slam.geometry import disparity_to_depth
 from continual_slam.networks.depth_decoder import DepthDecoder
+from continual_slam.networks.precision import at_least_float32
 from continual_slam.networks.resnet_encoder import ResNetEncoder
 
 
@@ -48,8 +49,8 @@ class DepthNet(nn.Module):
 
     def decode(self, features: list[Tensor], output_size: tuple[int, int]) -> DepthOutput:
         """Encoder features and the image size (H, W) -> disparities and scale-0 depth (float32,
-        also where the decoder runs under autocast)."""
-        disparities = [disparity.float() for disparity in self.decoder(features, output_size)]
+        also where the decoder runs under autocast; float64 for a network in float64)."""
+        disparities = [at_least_float32(d) for d in self.decoder(features, output_size)]
         depth = disparity_to_depth(disparities[0], self.min_depth, self.max_depth)
         return DepthOutput(disparities=disparities, depth=depth)
 

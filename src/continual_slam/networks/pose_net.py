@@ -10,6 +10,7 @@ from torch import Tensor, nn
 
 from continual_slam.geometry import pose_vector_to_transform
 from continual_slam.networks.pose_decoder import PoseDecoder
+from continual_slam.networks.precision import at_least_float32
 from continual_slam.networks.resnet_encoder import ResNetEncoder
 
 
@@ -42,8 +43,8 @@ class PoseNet(nn.Module):
     def decode(self, features: list[Tensor]) -> PoseOutput:
         """Encoder feature maps of the pair -> PoseOutput; only the coarsest (last) is read.
         Under autocast the decoder runs in its lower precision; the outputs and the transform
-        are float32."""
-        axis_angle, translation = (output.float() for output in self.decoder(features[-1]))
+        are float32 (float64 for a network in float64)."""
+        axis_angle, translation = (at_least_float32(o) for o in self.decoder(features[-1]))
         with torch.autocast(axis_angle.device.type, enabled=False):
             T_later_earlier = pose_vector_to_transform(axis_angle, translation)
         return PoseOutput(axis_angle, translation, T_later_earlier)

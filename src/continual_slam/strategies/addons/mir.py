@@ -7,14 +7,19 @@ self-supervised loss a virtual step on the online triplet raises most is replaye
     theta_v = theta - lr * grad L_online(theta),
     score(c) = L_c(theta_v) - L_c(theta),
 one forward and backward pass on the online triplet and two forward passes over the candidates
-per frame; the weights are restored exactly after the virtual step. The draws use the add-on's
-own random generator (saved in its state), so the strategy's buffer is only read.
+per frame. The virtual step is taken on a copy of the networks, in float64 by default
+(`score_dtype`), since a score is a small difference of two nearly equal losses; the learner is
+never modified. The draws use the add-on's own random generator (saved in its state), so the
+strategy's buffer is only read.
 """
 
 from __future__ import annotations
 
+import copy
+from dataclasses import fields, replace
+
 import torch
-from torch import Tensor
+from torch import Tensor, nn
 
 from continual_slam.buffers import ReplayBuffer
 from continual_slam.data.resize import resize_triplet
@@ -31,36 +36,71 @@ def interference_scores(
     online: Triplet,
     candidates: Triplet,
     virtual_lr: float,
+    score_dtype: torch.dtype = torch.float64,
+    noise_seed: int = 0,
 ) -> Tensor:
     """(N,) for N candidate triplets: their loss after a virtual gradient step of size
-    `virtual_lr` on the online triplet's loss minus their loss before it. The learner's weights
-    are the same (bit for bit) afterwards."""
+    `virtual_lr` on the online triplet's loss minus their loss before it.
+
+    The gradient is the learner's own (float32); the step and both candidate losses are computed
+    on a copy of the networks in `score_dtype`. A score is the small difference of two nearly
+    equal losses: in float32 rounding puts tens of percent of error on the small ones at
+    virtual_lr = 1e-4, in float64 it is negligible. Every forward draws the auto-mask's
+    tie-breaking noise from a generator seeded with `noise_seed`, so the losses before and after
+    the step see the same noise (different noise flips tied pixels and swamps the score) and the
+    global random state is not touched. The learner is never modified."""
     parameters = trainable_parameters(learner)
+
+    def noise() -> torch.Generator:
+        return torch.Generator().manual_seed(noise_seed)
+
     with torch.enable_grad():
-        online_loss = forward_triplet(learner.depth_net, learner.pose_net, loss, online)
+        online_loss = forward_triplet(
+            learner.depth_net, learner.pose_net, loss, online, generator=noise()
+        )
         gradients = torch.autograd.grad(
             online_loss.terms.total, list(parameters.values()), allow_unused=True
         )
+    networks = copy.deepcopy(
+        nn.ModuleDict({"depth_net": learner.depth_net, "pose_net": learner.pose_net})
+    ).to(score_dtype)
+    scoring_loss = copy.deepcopy(loss).to(score_dtype)
+    scored = _floating_as(candidates, score_dtype)
+    copied = dict(networks.named_parameters())
     with torch.no_grad():
-        before = forward_triplet(learner.depth_net, learner.pose_net, loss, candidates)
-        saved = {name: p.detach().clone() for name, p in parameters.items()}
-        try:
-            for parameter, gradient in zip(parameters.values(), gradients, strict=True):
-                if gradient is not None:
-                    parameter.sub_(virtual_lr * gradient)
-            after = forward_triplet(learner.depth_net, learner.pose_net, loss, candidates)
-        finally:
-            for name, parameter in parameters.items():
-                parameter.copy_(saved[name])
-    return after.terms.total_per_sample - before.terms.total_per_sample
+        before = forward_triplet(
+            networks["depth_net"], networks["pose_net"], scoring_loss, scored, generator=noise()
+        )
+        for name, gradient in zip(parameters, gradients, strict=True):
+            if gradient is not None:
+                copied[name].sub_(virtual_lr * gradient.to(score_dtype))
+        after = forward_triplet(
+            networks["depth_net"], networks["pose_net"], scoring_loss, scored, generator=noise()
+        )
+    return (after.terms.total_per_sample - before.terms.total_per_sample).float()
+
+
+def _floating_as(triplet: Triplet, dtype: torch.dtype) -> Triplet:
+    """The triplet with its floating-point tensors in `dtype` (a boolean mask kept as it is)."""
+    converted = {
+        f.name: value.to(dtype)
+        for f in fields(triplet)
+        if (value := getattr(triplet, f.name)) is not None and value.is_floating_point()
+    }
+    return replace(triplet, **converted)
+
+
+SCORE_DTYPES = {"float64": torch.float64, "float32": torch.float32}
 
 
 @ADDONS.register("mir")
 class MirAddon(StrategyAddon):
     """MIR (Aljundi et al. 2019): replay the stored triplets a virtual step would hurt most.
     loss: the online updates' self-supervised loss (from a config, the adapter passes it);
-    candidates: drawn per earlier environment; virtual_lr: the virtual step's size; seed: of
-    the draws. It reads the replay buffer of the strategy it is attached to."""
+    candidates: drawn per earlier environment; virtual_lr: the virtual step's size;
+    score_dtype: "float64" (exact enough) or "float32" (about three times cheaper candidate
+    forwards on a CPU, tens of percent of rounding on the small scores); seed: of the draws. It
+    reads the replay buffer of the strategy it is attached to."""
 
     batch_role = "replaces_replay"
 
@@ -69,10 +109,16 @@ class MirAddon(StrategyAddon):
         loss: SelfSupervisedLoss,
         candidates: int = 3,
         virtual_lr: float = 1e-4,
+        score_dtype: str = "float64",
         seed: int = 0,
     ) -> None:
         if candidates < 1 or virtual_lr <= 0:
             raise ValueError("candidates must be >= 1 and virtual_lr > 0")
+        if score_dtype not in SCORE_DTYPES:
+            raise ValueError(
+                f"mir score_dtype must be one of {sorted(SCORE_DTYPES)}, got {score_dtype!r}"
+            )
+        self.score_dtype = SCORE_DTYPES[score_dtype]
         self.loss = loss
         self.candidates = candidates
         self.virtual_lr = virtual_lr
@@ -102,8 +148,15 @@ class MirAddon(StrategyAddon):
             for environment in earlier
         ]
         triplets = [triplet for per_environment in drawn for triplet in per_environment]
+        noise_seed = int(torch.randint(2**62, (1,), generator=self.generator))
         scores = interference_scores(
-            learner, self.loss, online, collate_triplets(triplets), self.virtual_lr
+            learner,
+            self.loss,
+            online,
+            collate_triplets(triplets),
+            self.virtual_lr,
+            self.score_dtype,
+            noise_seed,
         ).split([len(per_environment) for per_environment in drawn])
         chosen = [
             per_environment[int(score.argmax())]
