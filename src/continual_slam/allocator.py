@@ -7,8 +7,8 @@ from the heap, and freed heap pages below a live block are not given back: the r
 creeps by tens of MB per scene although no tensor or object is retained (scripts/soak.py).
 `release_free_heap` gives the free heap pages back (malloc_trim), e.g. after each scene: the job
 does that by default. `fix_mmap_threshold` pins the threshold, which stops the raise, but every
-large tensor then costs an mmap and its page faults: a pre-training step at 64x192, batch 4, took
-1.3-1.45x as long with 1 MiB (scripts/soak.py and README, "Faults, crashes and resuming").
+large tensor then costs an mmap and its page faults, so steps with large tensors run slower
+(scripts/soak.py measures the resident memory; docs/faults.md describes both settings).
 Elsewhere than glibc both do nothing.
 """
 

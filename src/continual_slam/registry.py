@@ -16,8 +16,10 @@ from importlib import import_module
 from importlib.metadata import entry_points
 from typing import Any
 
+from continual_slam.errors import UserError
 
-class UnknownNameError(KeyError):
+
+class UnknownNameError(UserError, KeyError):
     """A name that is not registered; the message lists the valid names."""
 
     def __str__(self) -> str:  # KeyError quotes its message otherwise

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from continual_slam.atomic_io import atomic_write_bytes
+from continual_slam.errors import ConfigError
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, STATE_FILE
 
 log = logging.getLogger(__name__)
@@ -28,7 +29,7 @@ log = logging.getLogger(__name__)
 FINGERPRINT_FILE = "fingerprint.json"
 
 
-class FingerprintMismatch(ValueError):
+class FingerprintMismatch(ConfigError):
     """A resume whose settings differ from those the run folder's state was made with."""
 
 

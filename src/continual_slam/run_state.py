@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 
 from continual_slam.atomic_io import atomic_torch_save, atomic_write_bytes
+from continual_slam.errors import InputFileError, torch_load_reason
 
 STATE_FILE = "strategy.pt"
 PROGRESS_FILE = "progress.json"
@@ -130,6 +131,6 @@ def _load(path: Path):
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:
-        raise ValueError(
-            f"run state {path} cannot be read (truncated or foreign): {error}"
+        raise InputFileError(
+            f"run state {path} cannot be read (truncated or foreign): {torch_load_reason(error)}"
         ) from error

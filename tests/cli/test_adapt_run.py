@@ -384,3 +384,20 @@ def test_the_fast_path_options_are_settable_from_train_py(tmp_path: Path):
     naive = _config(TWO_SCENES + ["adaptation.fast_path=false", "adaptation.channels_last=true"])
     with pytest.raises(ValueError, match="need adaptation.fast_path=true"):
         run_adaptation(naive, tmp_path)
+
+
+def test_a_one_off_run_warns_of_random_weights_names_its_folder_and_can_drop_its_state(
+    tmp_path: Path, caplog, capsys
+):
+    cfg = _config(TWO_SCENES + ["strategy=expert", "outputs.keep_state=false"], scene_seeds=(0,))
+    with caplog.at_level("WARNING", logger="continual_slam"):
+        run_adaptation(cfg, tmp_path)
+    warnings = [r.message for r in caplog.records if "start from random weights" in r.message]
+    assert len(warnings) == 1 and "model.weights.path" in warnings[0]
+    assert (
+        capsys.readouterr()
+        .out.rstrip()
+        .splitlines()[-1]
+        .startswith(f"run folder: {tmp_path.resolve()}")
+    )
+    assert not (tmp_path / "state").exists() and (tmp_path / "summary.json").is_file()

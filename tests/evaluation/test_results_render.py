@@ -243,7 +243,11 @@ def test_the_repositorys_docs_match_their_committed_results(repo_root):
     files = default_markdown_files(repo_root)
     assert repo_root / "README.md" in files
     problems = render_files(
-        files, repo_root / "docs" / "results", check=True, results_dir_label="docs/results"
+        files,
+        repo_root / "docs" / "results",
+        check=True,
+        results_dir_label="docs/results",
+        conf_dir=repo_root / "conf",
     )
     assert not problems, "run `cslam results render`:\n" + "\n".join(map(str, problems))
 
@@ -263,12 +267,13 @@ def test_a_deliberately_edited_copy_of_the_repositorys_docs_fails_the_check(repo
         readme.read_text() + "\n<!-- results:tiny:rq begin -->\n<!-- results:tiny:rq end -->\n"
     )
     files = default_markdown_files(root)
-    assert render_files(files, root / "docs" / "results", check=False) == []
-    assert render_files(files, root / "docs" / "results", check=True) == []
+    conf = repo_root / "conf"
+    assert render_files(files, root / "docs" / "results", check=False, conf_dir=conf) == []
+    assert render_files(files, root / "docs" / "results", check=True, conf_dir=conf) == []
     text = readme.read_text()
     block = text.split("<!-- results:tiny:rq begin -->")[1]
     readme.write_text(text.replace(block, block.replace("| dual |", "| dual (edited) |", 1)))
-    problems = render_files(files, root / "docs" / "results", check=True)
+    problems = render_files(files, root / "docs" / "results", check=True, conf_dir=conf)
     assert [(p.name, p.table, p.path) for p in problems] == [("tiny", "rq", readme)]
 
 

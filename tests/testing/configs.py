@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from omegaconf import DictConfig
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, open_dict
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
@@ -15,6 +18,25 @@ def compose_config(config_name: str = "train", overrides: list[str] | None = Non
     """The composed config (without the hydra node), as train.py would see it."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name=config_name, overrides=overrides or [])
+
+
+@contextmanager
+def hydra_job_config(
+    config_name: str, overrides: list[str], output_dir: Path
+) -> Iterator[DictConfig]:
+    """The composed config as a job of train.py sees it, with Hydra's own node set (so that
+    `${hydra:runtime.output_dir}` resolves, to `output_dir`) while the block runs."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name=config_name, overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(output_dir)
+    HydraConfig.instance().set_config(cfg)
+    try:
+        with open_dict(cfg):
+            del cfg["hydra"]
+        yield cfg
+    finally:
+        HydraConfig.instance().cfg = None
 
 
 def config_options(group: str) -> list[str]:

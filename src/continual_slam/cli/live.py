@@ -52,38 +52,49 @@ def add_live_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_live_command(args: argparse.Namespace) -> int:
-    """Handler of `cslam live`; returns the exit status."""
+    """Handler of `cslam live`; returns the exit status. The video or camera, the intrinsics,
+    the speed file and the poses are read and checked before the session is built (and before
+    any pre-training); a mistake in them is a one-line error (`continual_slam.cli.errors`)."""
     from continual_slam.deploy.live import (
         camera_frames,
+        checked_frames,
         run_live,
         speed_reader,
         speed_source,
         video_frames,
     )
-    from continual_slam.deploy.session import ContinualSLAM
     from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
     out = args.out or Path("outputs/live") / time.strftime("%Y-%m-%d/%H-%M-%S")
     try:
-        frames = video_frames(args.video) if args.video else camera_frames(args.camera)
+        source = video_frames(args.video) if args.video else camera_frames(args.camera)
+        frames = checked_frames(source, args.intrinsics)
+        speed_at = speed_reader(args.speed_csv, args.speed_mps)
         ground_truth = None if args.poses is None else read_kitti_poses(args.poses)
-        session = ContinualSLAM.from_config(args.overrides, output_dir=out)
+    except (OSError, TimeoutError) as error:  # a camera or file the system cannot open
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    from continual_slam.deploy.session import ContinualSLAM
+
+    session = ContinualSLAM.from_config(args.overrides, output_dir=out)
+    try:
         metrics = run_live(
             session,
             frames,
             args.intrinsics,
             (args.height, args.width),
-            speed_reader(args.speed_csv, args.speed_mps),
+            speed_at,
             environment=args.environment,
             name=args.name,
             ground_truth_T_world_cam=ground_truth,
             on_step=lambda result, status: print(f"\r{status.line()}", end="", flush=True),
             speed_description=speed_source(args.speed_csv, args.speed_mps),
         )
-        session.close()
-    except (ValueError, OSError, TimeoutError) as error:
-        print(f"\ncslam live: error: {error}", file=sys.stderr)
+    except TimeoutError as error:  # the camera stopped delivering
+        print(f"\nerror: {error}", file=sys.stderr)
         return 2
+    finally:
+        session.close()
     ate = metrics.get("ate_m")
     print(f"\nwrote {out}" + ("" if ate is None else f" (ATE {ate:.3f} m)"))
     return 0

@@ -34,7 +34,7 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
     instead on a cluster). Only global rank zero logs the hyperparameters and writes weights.pt;
     checkpoints and loggers guard themselves.
     """
-    L.seed_everything(cfg.seed, workers=True)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
     depth_net, pose_net = build_networks(cfg.model)
     dataset = SceneTriplets(build_scenes(cfg.dataset, cfg.data.scenes))
     val_fraction = float(cfg.data.val_fraction)

@@ -16,8 +16,11 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
         help="results tables in the docs, generated from committed result files",
         description="Markdown blocks between <!-- results:<name>:<table> begin --> and "
         "<!-- results:<name>:<table> end --> are made from <results-dir>/<name>/protocol.json "
-        "(tables: errors, aq, rq, differences, update_cycles) or <results-dir>/<name>/"
-        "summary.json (table: scenes).",
+        "(tables: errors, aq, rq, differences, update_cycles), <results-dir>/<name>/"
+        "summary.json (table: scenes) or <results-dir>/<name>/table.json (table: table), which "
+        "analysis scripts such as scripts/compare_runs.py and scripts/rotation_carryover.py "
+        "write there themselves (their --out or --table folder); the block "
+        "results:config:groups is the table of conf/'s config groups.",
     )
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     add = actions.add_parser(
@@ -26,14 +29,21 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
         description="From a protocol run folder: protocol.json. From a `python train.py` run "
         "folder: summary.json and each scene's trajectory.txt and ground_truth.txt (what "
         "summary.png is drawn from) and, from a slam=gtsam run, trajectory_odometry.txt and "
-        "map.png.",
+        "map.png. A table.json is not added: the analysis script that makes it (e.g. "
+        "scripts/compare_runs.py, scripts/rotation_carryover.py) writes it into "
+        "<results-dir>/NAME/ itself.",
     )
     add.add_argument("run_dir", type=Path, help="the run folder (Hydra's run dir)")
     add.add_argument("name", help="the results' name: docs/results/NAME/, results:NAME:<table>")
     add.add_argument("--root", type=Path, default=Path("."), help="repository root")
     add.add_argument("--results-dir", type=Path, default=None, help="default: <root>/docs/results")
     add.set_defaults(handler=_add)
-    render = actions.add_parser("render", help="rewrite the generated blocks (or --check them)")
+    render = actions.add_parser(
+        "render",
+        help="rewrite the generated blocks (or --check them)",
+        description="Rewrite each results block from <results-dir>/<name>/protocol.json, "
+        "summary.json or table.json (or, with --check, report the blocks that differ).",
+    )
     render.add_argument(
         "files", nargs="*", type=Path, help="Markdown files (default: README.md and docs/*.md)"
     )
@@ -42,17 +52,19 @@ def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
         "--results-dir",
         type=Path,
         default=None,
-        help="folder of <name>/protocol.json (default: <root>/docs/results)",
+        help="folder of <name>/protocol.json, summary.json or table.json "
+        "(default: <root>/docs/results)",
     )
     render.add_argument(
         "--check",
         action="store_true",
-        help="write nothing; exit 1 listing every block that differs from its protocol.json",
+        help="write nothing; exit 1 listing every block that differs from its result file",
     )
     render.add_argument(
         "--figures",
         action="store_true",
-        help="also re-draw <results-dir>/<name>/figures/*.png from each protocol.json",
+        help="also re-draw the figures: figures/*.png from a protocol.json, summary.png from a "
+        "summary.json (a table.json has none)",
     )
     render.set_defaults(handler=_render)
 

@@ -12,8 +12,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from continual_slam.errors import InputFileError
 
-class DatasetFormatError(ValueError):
+
+class DatasetFormatError(InputFileError):
     """A dataset file that is missing or malformed; the message names the file (and line)."""
 
 

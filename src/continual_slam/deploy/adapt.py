@@ -11,6 +11,7 @@ from __future__ import annotations
 import inspect
 import json
 import logging
+import shutil
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -32,6 +33,7 @@ from continual_slam.deploy.pretraining import (
 )
 from continual_slam.deploy.stream import Deployment, run_stream
 from continual_slam.deploy.validation import validate_adaptation_config
+from continual_slam.errors import ConfigError, UserError
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.run_fingerprint import check_fingerprint, has_resumable_state
 from continual_slam.run_lock import run_folder_lock
@@ -102,10 +104,22 @@ def _run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None) -> P
         force_resume=force_resume,
     )
     check_pipeline(summary_path, cfg.get("checks") or {})
+    if not OmegaConf.select(cfg, "outputs.keep_state", default=True):
+        shutil.rmtree(output_dir / "state", ignore_errors=True)
+        log.info("removed %s (outputs.keep_state=false)", output_dir / "state")
     return summary_path
 
 
 RESUME_CHOICES = ("auto", "force")
+
+#: said once when a run adapts from random weights (a stream without pre-training, no weights)
+RANDOM_START_WARNING = (
+    "the networks start from random weights: this stream has no pre-training stage and "
+    "model.weights.path is not set, so the first scene teaches depth and motion from nothing. "
+    "Give model.weights.path=<weights.pt> (e.g. the pre-training of a synthetic run: "
+    "<run>/pretrain/weights.pt, or python train.py --config-name pretrain) or init_state=<a "
+    "run's state/> to start from trained networks"
+)
 
 
 def resume_forced(cfg: DictConfig) -> bool:
@@ -113,12 +127,16 @@ def resume_forced(cfg: DictConfig) -> bool:
     "force" also with other ones."""
     choice = str(cfg.get("resume") or "auto")
     if choice not in RESUME_CHOICES:
-        raise ValueError(f"resume must be one of {list(RESUME_CHOICES)}, got {choice!r}")
+        raise ConfigError(f"resume must be one of {list(RESUME_CHOICES)}, got {choice!r}")
     return choice == "force"
 
 
+class PipelineCheckFailed(UserError, RuntimeError):
+    """A run's `checks` were not met (its summary names the run)."""
+
+
 def check_pipeline(summary_path: Path, minimums: Mapping[str, float]) -> None:
-    """Raise RuntimeError unless, for each metrics.json key of `minimums` (the config's
+    """Raise PipelineCheckFailed unless, for each metrics.json key of `minimums` (the config's
     `checks`), some scene of the run reached that value: what a pipeline check such as
     experiment=smoke_slam can assert about a run whose numbers mean nothing."""
     rows = json.loads(Path(summary_path).read_text())["scenes"]
@@ -128,7 +146,7 @@ def check_pipeline(summary_path: Path, minimums: Mapping[str, float]) -> None:
         if best < minimum:
             unmet.append(f"{key} >= {minimum} (the most: {best})")
     if unmet:
-        raise RuntimeError(
+        raise PipelineCheckFailed(
             f"{summary_path}: the run's pipeline check failed, no scene has {'; '.join(unmet)}"
         )
 
@@ -138,7 +156,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
     config logged to them), and the strategy pre-trained first when the run starts fresh."""
     validate_adaptation_config(cfg)
     options = adaptation_options(cfg)
-    L.seed_everything(cfg.seed, workers=True)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
@@ -192,6 +210,8 @@ def _pretrained_strategy(
     """The strategy before the first scene and the loggers' step after its pre-training: pre-
     trained when the run has no weights, its buffer seeded with the pre-training scenes."""
     if not pretraining_scene_configs(cfg):
+        if not OmegaConf.select(cfg, "model.weights.path"):
+            log.warning(RANDOM_START_WARNING)
         return build_strategy(cfg), 0
     model_cfg, start_step = cfg.model, 0
     triplets, environment = build_pretraining_triplets(cfg)
@@ -201,7 +221,9 @@ def _pretrained_strategy(
             cfg.model, {"weights": {"path": str(weights), "format": "native"}}
         )
         start_step = int(cfg.pretraining.steps)
-        L.seed_everything(cfg.seed, workers=True)  # the same state whether or not cached
+        L.seed_everything(
+            cfg.seed, workers=True, verbose=False
+        )  # the same state whether or not cached
     strategy = build_strategy(cfg, model_cfg)
     if cfg.pretraining.seed_buffer:
         samples = evenly_spaced(triplets, cfg.pretraining.get("buffer_samples"))

@@ -11,6 +11,7 @@ from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from continual_slam.deploy.console import SceneProgressBar
+from continual_slam.errors import ConfigError
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import (
     load_clslam_weights,
@@ -41,7 +42,7 @@ def build_networks(model_cfg: DictConfig) -> tuple[DepthNet, PoseNet]:
         elif fmt == "monodepth2":
             load_monodepth2_weights(path, depth_net, pose_net)
         else:
-            raise ValueError(
+            raise ConfigError(
                 f"unknown model.weights.format {fmt!r}; valid: {', '.join(WEIGHT_FORMATS)}"
             )
         log.info("loaded %s weights from %s", fmt, path)

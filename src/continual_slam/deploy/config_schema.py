@@ -13,6 +13,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from continual_slam.errors import ConfigError
 from continual_slam.lit.options import AdaptationOptions
 
 
@@ -30,4 +31,6 @@ def adaptation_options(cfg: DictConfig) -> AdaptationOptions:
         return OmegaConf.to_object(typed)
     except OmegaConfBaseException as error:
         key = getattr(error, "full_key", None)
-        raise ValueError(f"adaptation.{key}: {error.msg}" if key else str(error)) from None
+        raise ConfigError(f"adaptation.{key}: {error.msg}" if key else str(error)) from None
+    except ValueError as error:  # AdaptationOptions' own checks, whose messages name the key
+        raise ConfigError(str(error)) from None

@@ -6,6 +6,7 @@ them to a `ContinualSLAM` session as one scene and reports a `LiveStatus` after 
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -121,6 +122,31 @@ def speed_source(csv_path: Path | None, speed_mps: float | None) -> str:
     return "none"
 
 
+def checked_frames(
+    frames: Iterable[tuple[np.ndarray, float]], intrinsics_path: Path
+) -> Iterator[tuple[np.ndarray, float]]:
+    """`frames` with the first one read now and checked, with the intrinsics file, before
+    anything else is built: a source that cannot deliver, an intrinsics file that cannot be
+    read or that is for another frame size is an error naming it."""
+    _, declared_size = read_intrinsics(Path(intrinsics_path))
+    iterator = iter(frames)
+    first = next(iterator, None)
+    if first is None:
+        raise DatasetFormatError("the source delivered no frame")
+    _check_frame_size(intrinsics_path, declared_size, tuple(first[0].shape[:2]))
+    return itertools.chain([first], iterator)
+
+
+def _check_frame_size(
+    intrinsics_path: Path, declared_size: tuple[int, int] | None, native_size: tuple[int, int]
+) -> None:
+    if declared_size is not None and declared_size != native_size:
+        raise DatasetFormatError(
+            f"{intrinsics_path} is for {declared_size[1]}x{declared_size[0]} frames, "
+            f"the source delivers {native_size[1]}x{native_size[0]}"
+        )
+
+
 def run_live(
     session: ContinualSLAM,
     frames: Iterable[tuple[np.ndarray, float]],
@@ -143,11 +169,7 @@ def run_live(
         for image, timestamp_s in frames:
             if not started:
                 native_size = tuple(image.shape[:2])
-                if declared_size is not None and declared_size != native_size:
-                    raise DatasetFormatError(
-                        f"{intrinsics_path} is for {declared_size[1]}x{declared_size[0]} frames, "
-                        f"the source delivers {native_size[1]}x{native_size[0]}"
-                    )
+                _check_frame_size(intrinsics_path, declared_size, native_size)
                 session.start_scene(
                     environment,
                     K_native,

@@ -115,8 +115,8 @@ class RunWriter:
         return path
 
     def finish(self, forgetting: DepthForgetting | None = None) -> None:
-        """summary.png and depth_forgetting.png (to the loggers too) and the summary table on
-        the console."""
+        """summary.png and depth_forgetting.png (to the loggers too), and on the console the
+        summary table and the run folder's path."""
         figures = []
         if self.summary and self.figures:
             figures.append(("summary", self.output_dir / "summary.png"))
@@ -129,6 +129,7 @@ class RunWriter:
                 if isinstance(logger, WandbLogger):
                     logger.log_image(key=key, images=[str(figure)])
         print(format_summary_table(self.summary))
+        print(f"run folder: {self.output_dir.resolve()} (summary.json, scenes/, state/)")
 
 
 def write_scene_outputs(

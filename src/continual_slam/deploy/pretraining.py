@@ -144,7 +144,7 @@ def pretrain_weights(
     environment = getattr(triplets.scenes[0], "environment", "?")
     log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)
     seed = int(cfg.pretraining.seed)
-    L.seed_everything(seed, workers=True)
+    L.seed_everything(seed, workers=True, verbose=False)
     depth_net, pose_net = build_networks(cfg.model)
     module = PretrainModule(
         depth_net,

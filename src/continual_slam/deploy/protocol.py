@@ -657,4 +657,5 @@ def _run_protocol(
     publish_results(loggers, tables, result["summary"]["scores"], output_dir / "figures")
     for name in tables:
         print((output_dir / "tables" / f"{name}.md").read_text())
+    print(f"run folder: {output_dir.resolve()} (protocol.json, tables/, figures/, replicate_*/)")
     return path

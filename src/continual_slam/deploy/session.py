@@ -235,16 +235,13 @@ class ContinualSLAM:
         """The session of `python train.py <overrides>`'s config (its strategy, pre-training,
         loss, backend, options and loggers; its stream is not used). config_dir: the folder of
         train.yaml (default: this checkout's conf/)."""
-        from hydra import compose, initialize_config_dir
-
         from continual_slam.deploy.adapt import deployment_from_config, resume_forced
         from continual_slam.deploy.fingerprint import config_fingerprint
+        from continual_slam.deploy.job_config import compose_job_config
+        from continual_slam.deploy.preflight import check_before_work
 
-        config_dir = config_dir or Path(__file__).resolve().parents[3] / "conf"
-        if not (Path(config_dir) / "train.yaml").is_file():
-            raise FileNotFoundError(f"no train.yaml in {config_dir}: pass config_dir")
-        with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
-            cfg = compose("train", overrides=list(overrides or []))
+        cfg, choices = compose_job_config(overrides or [], Path(output_dir), config_dir)
+        check_before_work(cfg, choices=choices)  # its stream and dataset are not the session's
         init_state = cfg.get("init_state")
         force_resume = resume_forced(cfg)
         # the stream is not the session's: its scenes come from start_scene()

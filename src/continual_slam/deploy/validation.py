@@ -6,6 +6,7 @@ from hydra.utils import get_class
 from omegaconf import DictConfig
 
 from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.errors import ConfigError
 from continual_slam.registry import REGISTRIES
 from continual_slam.slam.loop_verification import THRESHOLDS
 
@@ -19,12 +20,12 @@ def _check_registered(node, group: str, kind: str, singular: str) -> None:
     try:
         cls = get_class(target)
     except Exception as error:
-        raise ValueError(
+        raise ConfigError(
             f"{group}._target_ {target!r} cannot be imported ({error}); "
             f"registered {kind}: {', '.join(registry.names())}"
         ) from None
     if cls not in dict(registry.items()).values():
-        raise ValueError(
+        raise ConfigError(
             f"{group}._target_ {target!r} is not a registered {singular}; "
             f"registered: {', '.join(registry.names())}"
         )
@@ -37,19 +38,19 @@ def _check_verifier(slam) -> None:
         return
     threshold = str(verifier.get("threshold", "relative"))
     if threshold not in THRESHOLDS:
-        raise ValueError(
+        raise ConfigError(
             f"slam.verifier.threshold must be 'relative' (max_error_ratio times the scene's "
             f"odometry-step photometric error) or 'absolute' (max_photometric_error), got "
             f"{threshold!r}"
         )
     key = "max_error_ratio" if threshold == "relative" else "max_photometric_error"
     if verifier.get(key) is None or not float(verifier.get(key)) > 0:
-        raise ValueError(
+        raise ConfigError(
             f"slam.verifier.{key} must be positive for threshold={threshold}, got "
             f"{verifier.get(key)}"
         )
     if threshold == "relative" and int(verifier.get("reference_window", 1)) < 1:
-        raise ValueError(
+        raise ConfigError(
             "slam.verifier.reference_window (odometry steps in the running median) must be at "
             f"least 1, got {verifier.reference_window}"
         )
@@ -65,7 +66,7 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         if trainer.get(key, single) != single
     }
     if distributed:
-        raise ValueError(
+        raise ConfigError(
             f"trainer {distributed}: the deployment job adapts one stream in one process; "
             "distributed training is for pre-training (--config-name pretrain), and sweeps run "
             "in parallel through a Hydra launcher (docs/scaling.md)"
@@ -73,20 +74,20 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
     scales = options.loss_scales
     num_scales = int(cfg.loss.num_scales)
     if scales is not None and not set(scales) <= set(range(num_scales)):
-        raise ValueError(
+        raise ConfigError(
             f"adaptation.loss_scales must list distinct scales of 0..{num_scales - 1} "
             f"(loss.num_scales = {num_scales}), or be null; got {list(scales)}"
         )
     if not cfg.stream.get("scenes"):
-        raise ValueError("stream.scenes is empty: a deployment needs at least one scene")
+        raise ConfigError("stream.scenes is empty: a deployment needs at least one scene")
     pretraining = cfg.get("pretraining")
     if pretraining is not None:
         if str(pretraining.run) not in ("auto", "always", "never"):
-            raise ValueError(
+            raise ConfigError(
                 f"pretraining.run must be auto, always or never, got {pretraining.run!r}"
             )
         if int(pretraining.steps) < 1 or int(pretraining.batch_size) < 1:
-            raise ValueError(
+            raise ConfigError(
                 "pretraining.steps and pretraining.batch_size must be at least 1, got "
                 f"{pretraining.steps} and {pretraining.batch_size} (pretraining.run=never skips it)"
             )
@@ -101,7 +102,7 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
     strategy_cls = get_class(str(cfg.strategy._target_))
     if getattr(strategy_cls, "uses_replay", False) and buffer is not None:
         if buffer.get("capacity") is not None and int(buffer.capacity) < 1:
-            raise ValueError(
+            raise ConfigError(
                 f"buffer.capacity is {buffer.capacity}, but strategy {cfg.strategy._target_} "
                 "replays samples: give a capacity of at least 1 (or null for no limit)"
             )

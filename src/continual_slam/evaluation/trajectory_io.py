@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from continual_slam.errors import InputFileError, MissingFileError
+
 # A plain decimal literal in ASCII; Python's float() would also take "1_0", "١" or "infinity".
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 # Largest accepted deviation max|R^T R - I| of a pose's rotation part: text files rounded to
@@ -26,21 +28,21 @@ def _parse_number(word: str, where: str) -> float:
         if math.isfinite(value):
             return value
     elif word.lower().lstrip("+-") not in _NON_FINITE:
-        raise ValueError(f"{where}: not a number: {word!r}")
-    raise ValueError(f"{where}: non-finite value {word!r}")
+        raise InputFileError(f"{where}: not a number: {word!r}")
+    raise InputFileError(f"{where}: non-finite value {word!r}")
 
 
 def _read_rows(path: str | Path, columns: int, what: str) -> tuple[np.ndarray, np.ndarray]:
     """(N, columns) values and the (N,) 1-based line number of each row of a text file."""
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"{what} file {path} does not exist")
+        raise MissingFileError(f"{what} file {path} does not exist")
     data = path.read_bytes()
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:
         line_number = data[: error.start].count(b"\n") + 1
-        raise ValueError(f"{path}:{line_number}: not UTF-8 text") from None
+        raise InputFileError(f"{path}:{line_number}: not UTF-8 text") from None
     rows, line_numbers = [], []
     for line_number, line in enumerate(text.split("\n"), start=1):
         words = line.split()
@@ -48,11 +50,11 @@ def _read_rows(path: str | Path, columns: int, what: str) -> tuple[np.ndarray, n
             continue
         where = f"{path}:{line_number}"
         if len(words) != columns:
-            raise ValueError(f"{where}: expected {columns} numbers, got {len(words)}")
+            raise InputFileError(f"{where}: expected {columns} numbers, got {len(words)}")
         rows.append([_parse_number(word, where) for word in words])
         line_numbers.append(line_number)
     if not rows:
-        raise ValueError(f"{what} file {path} holds no {what}s")
+        raise InputFileError(f"{what} file {path} holds no {what}s")
     return np.asarray(rows, np.float64), np.asarray(line_numbers, int)
 
 
@@ -66,7 +68,7 @@ def _read_poses_with_lines(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         det = np.linalg.det(R)
     bad = np.nonzero(~(deviation <= ROTATION_TOLERANCE) | ~(det > 0.0))[0]
     if len(bad):
-        raise ValueError(
+        raise InputFileError(
             f"{path}:{line_numbers[bad[0]]}: the 3x3 part is not a rotation "
             f"(max |R^T R - I| = {deviation[bad[0]]:.3g}, det = {det[bad[0]]:.3g})"
         )
@@ -93,7 +95,7 @@ def read_kitti_pose_pair(
             if len(gt) > len(pred)
             else (pred_path, pred_lines, gt_path, len(gt))
         )
-        raise ValueError(
+        raise InputFileError(
             f"{longer}:{longer_lines[count]}: pose {count + 1} has no counterpart in {shorter}, "
             f"which holds {count} poses"
         )
@@ -110,17 +112,17 @@ def read_times(path: str | Path, count: int | None = None) -> np.ndarray:
     not_increasing = np.nonzero(np.diff(times_s) <= 0.0)[0]
     if len(not_increasing):
         i = not_increasing[0] + 1
-        raise ValueError(
+        raise InputFileError(
             f"{path}:{line_numbers[i]}: timestamp {times_s[i]:.9g} is not after "
             f"the previous one {times_s[i - 1]:.9g}"
         )
     if count is not None and len(times_s) > count:
-        raise ValueError(
+        raise InputFileError(
             f"{path}:{line_numbers[count]}: timestamp {count + 1} has no pose "
             f"(the trajectory holds {count} poses)"
         )
     if count is not None and len(times_s) < count:
-        raise ValueError(
+        raise InputFileError(
             f"{path}:{line_numbers[-1]}: the last of {len(times_s)} timestamps, "
             f"but the trajectory holds {count} poses"
         )

@@ -16,6 +16,7 @@ import torch
 from torch import Tensor, nn
 
 from continual_slam.atomic_io import atomic_torch_save
+from continual_slam.errors import InputFileError
 from continual_slam.networks.state_dicts import (
     Rename,
     identity_key,
@@ -246,20 +247,30 @@ def save_weights(
     atomic_torch_save(path, payload)
 
 
-def load_weights(path: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Any]:
-    """Load a file written by :func:`save_weights` into both nets; returns its metadata."""
+def read_weights_file(path: str | Path) -> dict[str, Any]:
+    """The contents of a file written by :func:`save_weights` (format tag, version, the two
+    state dicts and the metadata), checked; InputFileError naming the file otherwise."""
     path = Path(path)
     obj = torch_load(path)
     if not isinstance(obj, Mapping) or obj.get("format") != WEIGHTS_FORMAT:
-        raise ValueError(f"{path}: not a {WEIGHTS_FORMAT} file (format tag missing or different)")
+        raise InputFileError(
+            f"{path}: not a {WEIGHTS_FORMAT} file (format tag missing or different)"
+        )
     if obj.get("version") != WEIGHTS_VERSION:
-        raise ValueError(
+        raise InputFileError(
             f"{path}: unsupported {WEIGHTS_FORMAT} version {obj.get('version')!r} "
             f"(this code reads version {WEIGHTS_VERSION})"
         )
     for entry in ("depth_net", "pose_net", "metadata"):
         if not isinstance(obj.get(entry), Mapping):
-            raise ValueError(f"{path}: entry {entry!r} is missing or not a dict")
+            raise InputFileError(f"{path}: entry {entry!r} is missing or not a dict")
+    return dict(obj)
+
+
+def load_weights(path: str | Path, depth_net: DepthNet, pose_net: PoseNet) -> dict[str, Any]:
+    """Load a file written by :func:`save_weights` into both nets; returns its metadata."""
+    path = Path(path)
+    obj = read_weights_file(path)
     depth_state = match_state_dict(depth_net, obj["depth_net"], f"{path} [depth_net]")
     pose_state = match_state_dict(pose_net, obj["pose_net"], f"{path} [pose_net]")
     depth_net.load_state_dict(depth_state, strict=True)

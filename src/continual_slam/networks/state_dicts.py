@@ -15,6 +15,8 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from continual_slam.errors import InputFileError, MissingFileError, torch_load_reason
+
 MAX_LISTED = 10  # keys named in an error message
 
 
@@ -26,12 +28,17 @@ def identity_key(key: str) -> str:
 
 
 def torch_load(path: Path) -> Any:
+    """The tensors and plain values saved in `path` (weights_only: no pickled code runs), on the
+    CPU; MissingFileError or InputFileError (naming the file, with the first line of torch's
+    reason) when it is not there or not a torch file."""
     if not path.is_file():
-        raise FileNotFoundError(f"checkpoint file not found: {path}")
+        raise MissingFileError(f"checkpoint file not found: {path}")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for truncated or foreign files
-        raise ValueError(f"{path}: cannot be read as a torch checkpoint ({err})") from err
+        raise InputFileError(
+            f"{path}: cannot be read as a torch checkpoint ({torch_load_reason(err)})"
+        ) from err
 
 
 def read_state_dict(path: str | Path) -> dict[str, Any]:

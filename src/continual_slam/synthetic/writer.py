@@ -24,6 +24,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from continual_slam.errors import UserError
 from continual_slam.synthetic.environments import EnvironmentSpec
 from continual_slam.synthetic.scene import SyntheticScene
 
@@ -32,7 +33,7 @@ MANIFEST_NAME = "synthetic_scene.json"
 GENERATOR_VERSION = 1
 
 
-class OutputFolderError(OSError):
+class OutputFolderError(UserError, OSError):
     """The output folder cannot be created or written."""
 
 

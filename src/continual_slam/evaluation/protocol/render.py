@@ -11,7 +11,8 @@ protocol.json (`python train.py experiment=protocol`; <table> one of report.buil
 errors, aq, rq, and where the run made them differences, update_cycles, depth_forgetting), a
 summary.json (any `python train.py` deployment;
 <table> `scenes`, evaluation.run_summary) or a table.json (one table an analysis script wrote:
-title, columns, rows, formats by column index, notes; <table> `table`). Rendering replaces each
+title, columns, rows, formats by column index, notes; <table> `table`); the name `config` (table
+`groups`) is the repository's conf/ groups (`ConfigGroupsTable`). Rendering replaces each
 block's content with the table made from that file and a line naming the command and the commit
 that produced the data; checking reports every block whose content differs (or whose result or
 table does not exist) without writing. Markers that pair with none (a begin without its end, an
@@ -38,6 +39,7 @@ from pathlib import Path
 
 import cv2
 
+from continual_slam.config_groups import config_groups
 from continual_slam.evaluation.overlay import VIDEO_FILE, last_video_frame
 from continual_slam.evaluation.protocol.figures import draw_figures
 from continual_slam.evaluation.protocol.report import Table, build_tables
@@ -55,6 +57,20 @@ BLOCK = re.compile(
 MARKER = re.compile(r"<!-- results:(?P<name>[\w.-]+):(?P<table>[\w-]+) (?P<kind>begin|end) -->")
 #: a results folder's name: a plain name that block markers can spell, no path, not hidden
 RESULT_NAME = re.compile(r"[\w-][\w.-]*")
+#: a path outside the repository in a recorded command or note: absolute, or up from it
+OUTSIDE_PATH = re.compile(r"(?<![\w./:-])(?:/|\.\./)[^\s'\"`,;)]*")
+
+
+def outside_paths_shortened(text: str) -> str:
+    """`text` with each path outside the repository shown as `.../<its last part>`: the folder
+    a run was written to or read from on the machine that made it means nothing to a reader
+    (`/data/runs/rep_0` -> `.../rep_0`, `../kitti_odometry` -> `.../kitti_odometry`)."""
+
+    def shortened(match: re.Match) -> str:
+        last = match[0].rstrip("/").rsplit("/", 1)[-1]
+        return f".../{last}" if last not in ("", "..") else match[0]
+
+    return OUTSIDE_PATH.sub(shortened, text)
 
 
 @dataclass(frozen=True)
@@ -89,9 +105,44 @@ class CommittedResult:
                 columns=list(content["columns"]),
                 rows=[list(row) for row in content["rows"]],
                 formats={int(k): str(v) for k, v in content.get("formats", {}).items()},
-                notes=list(content.get("notes", [])),
+                notes=[outside_paths_shortened(str(n)) for n in content.get("notes", [])],
             )
         }
+
+
+@dataclass(frozen=True)
+class ConfigGroupsTable:
+    """The block results:config:groups: the config groups of a conf/ folder, one row each
+    (continual_slam.config_groups), so the docs' table follows the files."""
+
+    conf_dir: Path
+    file: str = "conf/"
+
+    def tables(self) -> dict[str, Table]:
+        rows = [
+            [
+                f"`{group.name}`",
+                group.description,
+                ", ".join(
+                    f"`{option}`" + (" (default)" if option == group.default else "")
+                    for option in group.options
+                ),
+            ]
+            for group in config_groups(self.conf_dir)
+        ]
+        notes = [
+            "An installed plugin can add options to a group (plugins/continual_slam_lwf adds "
+            "the strategy `lwf`); `python train.py --help` lists the groups as installed."
+        ]
+        return {
+            "groups": Table(
+                "Config groups", ["group", "what it chooses", "options"], rows, {}, notes=notes
+            )
+        }
+
+
+#: the name of the generated config-groups block's "result"
+CONFIG_GROUPS = "config"
 
 
 def load_result(folder: Path) -> CommittedResult | None:
@@ -118,7 +169,8 @@ def provenance_line(name: str, result: CommittedResult, results_dir_label: str) 
     git = content.get("git") or {}
     commit = str(git.get("commit", "unknown"))
     dirty = " plus uncommitted changes" if git.get("dirty") else ""
-    made_by = f" by `{content['command']}`" if content.get("command") else ""
+    command = content.get("command")
+    made_by = f" by `{outside_paths_shortened(str(command))}`" if command else ""
     seconds = content.get("wall_seconds")
     duration = (
         ""
@@ -131,7 +183,9 @@ def provenance_line(name: str, result: CommittedResult, results_dir_label: str) 
     )
 
 
-def render_block(name: str, table: str, result: CommittedResult, results_dir_label: str) -> str:
+def render_block(
+    name: str, table: str, result: CommittedResult | ConfigGroupsTable, results_dir_label: str
+) -> str:
     """The content of block results:<name>:<table> (KeyError for a table the result does not
     give: an unknown name, or an optional table its run did not make)."""
     tables = result.tables()
@@ -140,6 +194,8 @@ def render_block(name: str, table: str, result: CommittedResult, results_dir_lab
             f"no table {table!r} in {results_dir_label}/{name}/{result.file} (has {sorted(tables)})"
         )
     markdown = tables[table].to_markdown(heading=False)
+    if isinstance(result, ConfigGroupsTable):
+        return f"{markdown}\n_Generated by `{COMMAND}` from the YAML files in `conf/`._\n"
     return f"{markdown}\n{provenance_line(name, result, results_dir_label)}\n"
 
 
@@ -218,11 +274,18 @@ def default_markdown_files(root: Path) -> list[Path]:
 
 
 def render_files(
-    paths: Iterable[Path], results_dir: Path, check: bool, results_dir_label: str | None = None
+    paths: Iterable[Path],
+    results_dir: Path,
+    check: bool,
+    results_dir_label: str | None = None,
+    conf_dir: Path | None = None,
 ) -> list[BlockProblem]:
     """Render (or with `check`, only compare) the blocks of every file; returns the problems:
-    in check mode every block that differs, otherwise blocks that could not be rendered."""
-    results = load_results(results_dir)
+    in check mode every block that differs, otherwise blocks that could not be rendered.
+    `conf_dir`: the conf/ folder whose groups the block results:config:groups shows."""
+    results: dict = load_results(results_dir)
+    if conf_dir is not None:
+        results[CONFIG_GROUPS] = ConfigGroupsTable(conf_dir)
     label = results_dir_label or results_dir.as_posix()
     problems: list[BlockProblem] = []
     for path in paths:
@@ -258,7 +321,9 @@ def render_repository(
     except ValueError:
         label = results_dir.as_posix()
     files = files or default_markdown_files(root)
-    problems = render_files(files, results_dir, check=check, results_dir_label=label)
+    problems = render_files(
+        files, results_dir, check=check, results_dir_label=label, conf_dir=root / "conf"
+    )
     drawn: list[Path] = []
     if figures and not check:
         for folder in sorted(

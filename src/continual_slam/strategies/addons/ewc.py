@@ -18,6 +18,8 @@ it costs no extra passes). Two modes:
 
 from __future__ import annotations
 
+from typing import Literal
+
 from torch import Tensor
 
 from continual_slam.learning import Learner
@@ -45,7 +47,7 @@ class EwcAddon(QuadraticPenaltyAddon):
         self,
         ewc_lambda: float = 100.0,
         fisher_decay: float = 1.0,
-        mode: str = "online",
+        mode: Literal["online", "separate"] = "online",
         max_bytes: int | None = None,
     ) -> None:
         if ewc_lambda < 0 or not 0 <= fisher_decay <= 1:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import fields, replace
+from typing import Literal
 
 import torch
 from torch import Tensor, nn
@@ -109,7 +110,7 @@ class MirAddon(StrategyAddon):
         loss: SelfSupervisedLoss,
         candidates: int = 3,
         virtual_lr: float = 1e-4,
-        score_dtype: str = "float64",
+        score_dtype: Literal["float64", "float32"] = "float64",
         seed: int = 0,
     ) -> None:
         if candidates < 1 or virtual_lr <= 0:
