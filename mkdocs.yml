@@ -53,6 +53,7 @@ validation:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Glossary: glossary.md
   - Datasets: datasets.md
   - Live use: live.md
   - Strategies and buffers: strategies-and-buffers.md

@@ -37,6 +37,9 @@ outputs:
   figures: true             # per scene trajectory.png, diagnostics.png and map.png, per run
                             # summary.png and depth_forgetting.png;
                             # false leaves them out (long sweeps), not the files they show
+  keep_state: true          # false: remove state/ (the networks, optimisers and replay buffer,
+                            # the largest part of a run folder) once the run has finished; an
+                            # interrupted run keeps it and resumes; a finished one cannot go on
 
 evaluation:
   depth:                    # the depth against the scenes' ground truth (where they have it):
@@ -51,9 +54,7 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
   seed: ${seed}             # the pre-training's own seed: replicates of a deployment that vary
                             # seed alone share one pre-training (and its cache) by fixing it
   steps: 800                # optimiser steps (batches) of self-supervised pre-training (the
-                            # protocol takes 1000; 200 were too few for the metric scale: the
-                            # first scene's path came out 0.23 long; with 600 the first scene's
-                            # ATE was 10.8-10.9 % of the path, with 800 9.1 %, one run each)
+                            # protocol takes 1000; 200 were too few for the metric scale)
   batch_size: 4
   min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
   automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights

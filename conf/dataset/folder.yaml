@@ -1,5 +1,6 @@
 # A scene from your own camera: a folder of images with intrinsics, timestamps and speed
-# (continual_slam.data.folder; README "Run on your own camera"). Paths are relative to root.
+# (continual_slam.data.folder; docs/datasets.md, "Run on your own camera"). Paths are relative
+# to root.
 _target_: continual_slam.data.folder.FolderScene
 root: ???                   # the scene folder
 images: images              # folder of PNG / JPEG frames, in sorted file-name order

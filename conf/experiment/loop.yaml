@@ -29,7 +29,7 @@ stream:
         street_width_m: [11.0, 11.5]
         fps: 10.0
         time_jitter_s: 0.0
-        stop_probability: 0.0           # (one stop is always drawn: the distance skip meets it)
+        stop_probability: 0.0           # (one stop is always sampled: the distance skip meets it)
         start_from_rest_probability: 0.0
         cruise_speed_mps: [8.0, 9.0]
       scene: 0                          # even scenes lap a block; 2 and 4 are the replicates

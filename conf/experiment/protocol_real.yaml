@@ -1,8 +1,8 @@
 # @package _global_
 # The paper's real experiment (Tables 3-6, Fig. 5 and 6) on the datasets on your disk:
-#   python train.py experiment=protocol_real data_roots.kitti=/data/kitti_odometry \
-#       data_roots.kitti_raw=/data/kitti_raw data_roots.robotcar=/data/robotcar \
-#       data_roots.cityscapes=/data/cityscapes [model.weights.path=W.pt]
+#   python train.py experiment=protocol_real data_roots.kitti=/path/to/kitti_odometry \
+#       data_roots.kitti_raw=/path/to/kitti_raw data_roots.robotcar=/path/to/robotcar \
+#       data_roots.cityscapes=/path/to/cityscapes [model.weights.path=W.pt]
 # c = Cityscapes sequences (pre-training; or give model.weights.path and the Cityscapes
 # triplets only seed the replay buffer), k1, k2 = KITTI 09, 10 (speed from the raw OXTS; use
 # protocol.scenes.k1.speed_source=poses without KITTI raw), r1, r2 = RobotCar

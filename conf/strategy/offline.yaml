@@ -3,5 +3,5 @@ _target_: continual_slam.strategies.OfflineStrategy
 _partial_: true
 loss: ${loss}               # the run's self-supervised objective
 offline_steps: 200          # updates after each scene
-offline_batch_size: 4       # triplets per update, drawn from every environment in the buffer
+offline_batch_size: 4       # triplets per update, sampled from every environment in the buffer
 seed: ${seed}

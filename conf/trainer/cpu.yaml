@@ -2,7 +2,8 @@ _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1                  # processes per node; with strategy=ddp each one a rank (gloo backend)
 num_nodes: 1
-strategy: auto              # ddp: Lightning's distributed data parallel (README, "Scaling out")
+strategy: auto              # ddp: Lightning's distributed data parallel
+                            # (docs/scaling.md, "DDP pre-training")
 max_epochs: 1
 max_steps: -1
 log_every_n_steps: 10
