@@ -1,4 +1,4 @@
-"""Table 6's "Relative FPS" column: frames per second of the online step for c = 1..6 cycles.
+"""Table 5's "Relative FPS" column: frames per second of the online step for c = 1..6 cycles.
 
     python scripts/update_cycles_fps.py --strategy dual --height 192 --width 640 --replay 1 \
         --frames 5 --warmup 1 [--cycles 1 2 3 4 5 6] [--json]
@@ -6,7 +6,7 @@
 Times the real online step (`continual_slam.benchmarking`, the path train.py runs, fast path on)
 for every cycle count in this one process, and prints a Markdown table of seconds per frame,
 frames per second and the frames per second relative to the first count, beside the paper's
-(Table 6: 1.00, 0.56, 0.40, 0.30, 0.24, 0.20 for c = 1..6). The errors of Table 6 come from the
+(Table 5: 1.00, 0.56, 0.40, 0.30, 0.24, 0.20 for c = 1..6). The errors of Table 5 come from the
 protocol (`python train.py experiment=protocol`), which also reports this column, measured at
 its own image size.
 """

@@ -1,7 +1,7 @@
 # @package _global_
 # The continual-learning catalogue on the protocol: experiment=protocol (32x96, 100 frames, three
 # replicates, the same scenes and pre-training) with the strategies and add-on combinations of
-# docs/strategies-and-buffers.md, and without Table 6's ablation.
+# docs/strategies-and-buffers.md, and without Table 5's ablation.
 #   python train.py experiment=catalogue
 # scripts/run_catalogue.sh runs it as the published table was made: the pre-training and `fixed`
 # first, then two halves of the strategies side by side (one thread each), then this command,
@@ -24,4 +24,4 @@ protocol:
     - expert_distill
     - fixed            # no adaptation: the pre-trained networks as they are
   ablation:
-    replicates: 0      # no Table 6 here (experiment=protocol has it)
+    replicates: 0      # no Table 5 here (experiment=protocol has it)

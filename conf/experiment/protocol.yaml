@@ -2,16 +2,16 @@
 # The paper's evaluation protocol on the synthetic world, replicated:
 #   python train.py experiment=protocol
 # c = stream.pretraining_scenes (cityscapes_like); k1, k2 and r1, r2 are KITTI-like and
-# RobotCar-like scenes. Every strategy is deployed over the 8 streams of Table 3 (shared
+# RobotCar-like scenes. Every strategy is deployed over the 8 streams of Table 2 (shared
 # prefixes run once: 6 runs, 8 scenes per strategy and replicate), then
-# tables/{errors,aq,rq,differences,update_cycles}.{md,csv} (Tables 3-6 as mean ± std over the
+# tables/{errors,aq,rq,differences,update_cycles}.{md,csv} (Tables 2-5 as mean ± std over the
 # replicates, AQ / RQ with 95 % intervals, dual minus each baseline paired per replicate),
 # figures/retention_{trajectory,error}.png (Fig. 5, 6, every replicate) and protocol.json
 # (every raw number, the git commit, the resolved config).
 # Size: 32x96, 100 frames (31-40 m per scene). Measured on the project's 2-core CPU machine
 # (first run, mostly beside other jobs): pre-training 24 min, one replicate of the four
 # strategies roughly 25-35 min alone, so three replicates take 1.5-2 h (docs/protocol.md "Size and
-# time"); Table 6 runs on replicate 0 only. experiment=protocol_48x160 keeps the size of
+# time"); Table 5 runs on replicate 0 only. experiment=protocol_48x160 keeps the size of
 # the earlier single run (59 min for one replicate then).
 # A stopped protocol resumes with hydra.run.dir=<its folder>: finished scenes are not run again.
 # Real data: experiment=protocol_real (KITTI 09, 10, RobotCar, Cityscapes; the devkit's lengths).
@@ -98,8 +98,8 @@ protocol:
   retention_figure:         # Fig. 5 and 6: the last scene of this stream
     stream: [k1, r1, k2]
     frames: 100             # Fig. 6 shows frames up to this index (paper: the first 150)
-  ablation:                 # Table 6 (paper: c = 1..6 on c -> k1 and c -> k2)
-    replicates: 1           # on the first N replicates only (null: all; 0: no Table 6)
+  ablation:                 # Table 5 (paper: c = 1..6 on c -> k1 and c -> k2)
+    replicates: 1           # on the first N replicates only (null: all; 0: no Table 5)
     strategy: dual
     update_cycles: [1, 2, 3, 4, 5, 6]
     # rows with adaptive update cycles (at most adaptation.update_cycles), one per

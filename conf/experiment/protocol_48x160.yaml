@@ -3,8 +3,8 @@
 #   python train.py experiment=protocol_48x160 [protocol.replicates=1]
 # The same scenes, replicates and settings as experiment=protocol (the scene instances' routes
 # do not depend on the image size), only larger images. Run time on the project's 2-core CPU
-# machine: 59 min for one replicate with Table 6 (measured, before the loss rewrite), so about
-# 2.5 h for the default three replicates with Table 6 on replicate 0.
+# machine: 59 min for one replicate with Table 5 (measured, before the loss rewrite), so about
+# 2.5 h for the default three replicates with Table 5 on replicate 0.
 defaults:
   - protocol
   - _self_

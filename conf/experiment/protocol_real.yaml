@@ -1,5 +1,5 @@
 # @package _global_
-# The paper's real experiment (Tables 3-6, Fig. 5 and 6) on the datasets on your disk:
+# The paper's real experiment (Tables 2-5, Fig. 5 and 6) on the datasets on your disk:
 #   python train.py experiment=protocol_real data_roots.kitti=/path/to/kitti_odometry \
 #       data_roots.kitti_raw=/path/to/kitti_raw data_roots.robotcar=/path/to/robotcar \
 #       data_roots.cityscapes=/path/to/cityscapes [model.weights.path=W.pt]

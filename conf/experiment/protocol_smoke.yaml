@@ -1,8 +1,8 @@
 # @package _global_
 # The whole evaluation protocol on tiny scenes, for tests: python train.py experiment=protocol_smoke
-# Every strategy over the 8 streams of Table 3 (shared prefixes run once: 6 runs, 8 scenes per
+# Every strategy over the 8 streams of Table 2 (shared prefixes run once: 6 runs, 8 scenes per
 # strategy), in two replicates so the statistics run (mean ± std, t intervals, paired
-# differences), Tables 3-6, Fig. 5 and 6 and protocol.json; the numbers are meaningless.
+# differences), Tables 2-5, Fig. 5 and 6 and protocol.json; the numbers are meaningless.
 # About 5 min on 2 CPU cores (a single replicate measured 2 min 25 s with OMP_NUM_THREADS=1).
 defaults:
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
@@ -80,7 +80,7 @@ protocol:
   retention_figure:         # Fig. 5 and 6: the last scene of this stream
     stream: [k1, r1, k2]
     frames: 16              # Fig. 6 shows frames up to this index
-  ablation:                 # Table 6: `strategy` with each update-cycle count on each stream
+  ablation:                 # Table 5: `strategy` with each update-cycle count on each stream
     replicates: 1           # on replicate 0 only
     strategy: dual
     update_cycles: [1, 2]

@@ -1,5 +1,5 @@
 # @package _global_
-# Table 6 with adaptive update cycles: `dual` at c = 1..6 and with adaptive cycles (at most
+# Table 5 with adaptive update cycles: `dual` at c = 1..6 and with adaptive cycles (at most
 # c = 5, stopping once a step lowered the loss by less than each threshold) on c -> k1 and
 # c -> k2 of experiment=protocol (the same scenes, size and pre-training).
 #   python train.py experiment=update_cycles [protocol.replicates=3]

@@ -1,4 +1,4 @@
-"""AQ and RQ: hand-computed answers and the paper's own Tables 3, 4 and 5."""
+"""AQ and RQ: hand-computed answers and the paper's own Tables 2, 3 and 4."""
 
 import pytest
 
@@ -17,7 +17,7 @@ AQ_STREAMS = [("c", "k1"), ("c", "r1"), ("c", "r1", "k1"), ("c", "k1", "r1")]
 RQ_STREAMS = [("c", "k1", "r1", "k2"), ("c", "k1", "r1", "k2", "r2"), ("c", "k1", "k2")]
 RQ_STREAMS += [("c", "k1", "r1", "r2")]
 
-# Table 3 of the paper: (t_err %, r_err deg/100 m) per strategy, rows in the order
+# Table 2 of the paper: (t_err %, r_err deg/100 m) per strategy, rows in the order
 # AQ_STREAMS then RQ_STREAMS.
 TABLE_3 = {
     "expert": [(2.50, 0.37), (28.94, 5.63), (3.66, 0.73), (32.56, 6.08)]
@@ -27,7 +27,7 @@ TABLE_3 = {
     "cl_slam": [(2.50, 0.37), (28.94, 5.63), (3.24, 0.54), (30.13, 5.87)]
     + [(4.85, 1.59), (20.50, 4.77), (7.48, 1.63), (16.41, 4.58)],
 }
-# Tables 4 and 5 as printed: AQ_trans, AQ_rot, RQ_trans x 1e3, RQ_rot x 1e3.
+# Tables 3 and 4 as printed: AQ_trans, AQ_rot, RQ_trans x 1e3, RQ_rot x 1e3.
 PRINTED = {
     "expert": (0.831, 0.982, -152.0, -9.5),
     "general": (0.787, 0.979, -14.4, -0.5),
@@ -47,7 +47,7 @@ def test_remapping_clamps_translation_and_scales_rotation():
 
 
 def test_adaptation_streams_are_the_papers_set():
-    # D = {p -> a, p -> b, p -> a -> b, p -> b -> a} (Table 3 lists the same rows grouped by scene).
+    # D = {p -> a, p -> b, p -> a -> b, p -> b -> a} (Table 2 lists the same rows grouped by scene).
     assert adaptation_streams("c", ["k1", "r1"]) == [
         ("c", "k1"),
         ("c", "r1"),
@@ -97,7 +97,7 @@ def test_reproduces_the_papers_aq_and_rq_from_its_table_3(strategy):
     scores = continual_scores(errors, adaptation_streams("c", ["k1", "r1"]), pairs)
     aq_trans, aq_rot, rq_trans, rq_rot = PRINTED[strategy]
     if strategy == "cl_slam":
-        # The paper prints 0.848, but its Table 3 gives (0.975 + 0.7106 + 0.9676 + 0.6987) / 4.
+        # The paper prints 0.848, but its Table 2 gives (0.975 + 0.7106 + 0.9676 + 0.6987) / 4.
         assert scores["aq_trans"] == pytest.approx(0.837975, abs=1e-9)
     else:
         assert _within_printed_precision(scores["aq_trans"], aq_trans, 3)
@@ -107,8 +107,8 @@ def test_reproduces_the_papers_aq_and_rq_from_its_table_3(strategy):
 
 
 def test_reproduces_the_aq_of_the_fixed_baseline():
-    # B_fixed never adapts, so a stream's result depends on its last scene only: Table 3 lists
-    # c -> k1 and c -> r1 and leaves the rest blank. Table 4 prints AQ 0.000 and 0.890.
+    # B_fixed never adapts, so a stream's result depends on its last scene only: Table 2 lists
+    # c -> k1 and c -> r1 and leaves the rest blank. Table 3 prints AQ 0.000 and 0.890.
     errors = {("c", "k1"): (130.74, 26.35), ("c", "r1"): (170.76, 13.37)}
     errors[("c", "r1", "k1")] = errors[("c", "k1")]
     errors[("c", "k1", "r1")] = errors[("c", "r1")]

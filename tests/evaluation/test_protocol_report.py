@@ -19,7 +19,7 @@ from continual_slam.evaluation.protocol.report import (
 ENVIRONMENT = {"k1": "kitti", "k2": "kitti", "r1": "robotcar", "r2": "robotcar"}
 STRATEGIES = ["fixed", "expert", "general", "dual"]
 LENGTHS_M = [10.0, 20.0]
-# Table 3 of the paper in its row order, (t_err, r_err) per strategy; None where it prints --.
+# Table 2 of the paper in its row order, (t_err, r_err) per strategy; None where it prints --.
 TABLE_3 = [
     [(130.74, 26.35), (2.50, 0.37), (7.21, 1.26), (2.50, 0.37)],
     [(170.76, 13.37), (28.94, 5.63), (29.05, 5.49), (28.94, 5.63)],

@@ -170,7 +170,7 @@ def run_config(
 
 
 def _main_streams(cfg: DictConfig, streams: ProtocolStreams) -> list[Stream]:
-    """What every strategy runs at the configured c: Table 3's rows and Fig. 5/6's stream."""
+    """What every strategy runs at the configured c: Table 2's rows and Fig. 5/6's stream."""
     pretrain = str(cfg.protocol.pretraining)
     main = [stream for stream, _ in streams.table_streams]
     main.append((pretrain, *cfg.protocol.retention_figure.stream))
@@ -184,7 +184,7 @@ def _forgetting_stream(cfg: DictConfig, streams: ProtocolStreams) -> Stream:
 
 
 def _ablation_streams(cfg: DictConfig) -> list[Stream]:
-    """What each of Table 6's rows runs (protocol.ablation.streams after the pre-training)."""
+    """What each of Table 5's rows runs (protocol.ablation.streams after the pre-training)."""
     pretrain = str(cfg.protocol.pretraining)
     return [(pretrain, *stream) for stream in cfg.protocol.ablation.streams]
 
@@ -216,7 +216,7 @@ def _streams_kept_for(cfg: DictConfig, streams: ProtocolStreams, variant: Varian
 
 
 def _ablation_variants(cfg: DictConfig) -> list[Variant]:
-    """Table 6's rows: the ablation strategy at each c of protocol.ablation.update_cycles, then
+    """Table 5's rows: the ablation strategy at each c of protocol.ablation.update_cycles, then
     with adaptive cycles (at most adaptation.update_cycles) at each of
     protocol.ablation.adaptive_thresholds."""
     ablation, strategy = cfg.protocol.ablation, str(cfg.protocol.ablation.strategy)
@@ -500,7 +500,7 @@ def _heading_change(scene) -> float | None:
 
 
 def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
-    """Table 6's rows with one value per replicate that ran the ablation."""
+    """Table 5's rows with one value per replicate that ran the ablation."""
     ran = [entry for entry in entries if "ablation_rows" in entry]
     streams = [format_stream(stream) for stream in _ablation_streams(cfg)]
     rows = []

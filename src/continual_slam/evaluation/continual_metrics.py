@@ -7,7 +7,7 @@ error in [0, 1], higher is better:
     t_hat = max(0, 1 - t_err / 100)   with t_err in %
     r_hat = 1 - r_err / 180           with r_err in deg/100 m
 
-The paper's text gives r_err in deg/m, but its Table 4 follows from Table 3's deg/100 m values.
+The paper's text gives r_err in deg/m, but its Table 3 follows from Table 2's deg/100 m values.
 
     AQ = 1/|D| sum_{d in D} M_d                    (D: adaptation_streams)
     RQ = 1/|D| sum_{d in D} (M_d - M_{d without}) (D: retention_pairs)

@@ -1,4 +1,4 @@
-"""The evaluation protocol of the paper: AQ / RQ streams, their runs, Tables 3-6, Fig. 5 and 6.
+"""The evaluation protocol of the paper: AQ / RQ streams, their runs, Tables 2-5, Fig. 5 and 6.
 
 plan: streams and the prefix-sharing runs; replicates: which scene instances and seed each
 replicate uses; measure: errors of a deployed scene; forgetting: the held-out depth's accuracy

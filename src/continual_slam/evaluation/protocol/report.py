@@ -1,4 +1,4 @@
-"""The protocol's tables (paper Tables 3-6, plus paired differences) as Markdown and CSV.
+"""The protocol's tables (paper Tables 2-5, plus paired differences) as Markdown and CSV.
 
 Every number of a table is a `Replicated` cell: one value per replicate of the protocol. Markdown
 prints it as "mean ± std" (the single value with one replicate), CSV writes one row per
@@ -216,7 +216,7 @@ def errors_table(
     strategies: Sequence[str],
     segment_lengths_m: Sequence[float],
 ) -> Table:
-    """Table 3: per stream (previous scenes, current scene) t_err and r_err of every strategy,
+    """Table 2: per stream (previous scenes, current scene) t_err and r_err of every strategy,
     ranked within the row (lower is better). errors[strategy][stream]: the measured errors of
     one replicate, or a list of them, one per replicate."""
     columns = ["Used for", "Previous scenes", "Current scene"]
@@ -339,7 +339,7 @@ def _score_table(
 
 
 def aq_table(scores: Mapping, segment_lengths_m: Sequence[float]) -> Table:
-    """Table 4: AQ_trans and AQ_rot per strategy (higher is better). scores[strategy]: the
+    """Table 3: AQ_trans and AQ_rot per strategy (higher is better). scores[strategy]: the
     continual scores of one replicate (or None), or a list of them."""
     return _score_table(
         "Adaptation quality (AQ)",
@@ -358,7 +358,7 @@ def aq_table(scores: Mapping, segment_lengths_m: Sequence[float]) -> Table:
 def rq_table(
     scores: Mapping, non_adapting: Sequence[str], segment_lengths_m: Sequence[float]
 ) -> Table:
-    """Table 5: RQ_trans and RQ_rot x 10^-3 per strategy (higher is better); strategies that
+    """Table 4: RQ_trans and RQ_rot x 10^-3 per strategy (higher is better); strategies that
     never adapt get "--" (their RQ is zero by construction, as the paper notes)."""
     notes = ["Higher is better; " + MARK_LEGEND + " (by the mean)."]
     if non_adapting:
@@ -495,7 +495,7 @@ def update_cycles_table(
     streams: Sequence[Stream],
     segment_lengths_m: Sequence[float],
 ) -> Table:
-    """Table 6: per update-cycle count c (exactly c, or at most c with adaptive cycles) its
+    """Table 5: per update-cycle count c (exactly c, or at most c with adaptive cycles) its
     relative frames per second, optimiser steps per learner and frame, and the errors on each
     ablation stream. rows: {"update_cycles", "relative_fps", "errors": {stream: measured}} and
     optionally "adaptive_threshold" and "update_steps_mean", the values of one replicate or
