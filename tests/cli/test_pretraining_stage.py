@@ -96,6 +96,19 @@ def test_replicates_varying_the_seed_share_a_pretraining_that_fixes_its_own(tmp_
     assert digest[("seed=1", "pretraining.seed=0")] == digest[()]
 
 
+def test_the_intra_op_thread_count_is_part_of_the_pretraining_digest(tmp_path: Path):
+    cfg = _config(tmp_path, [])
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        one = pretraining_digest(cfg)
+        torch.set_num_threads(2)
+        two = pretraining_digest(cfg)
+    finally:
+        torch.set_num_threads(threads)
+    assert one != two, "weights pre-trained with another thread count differ in their floats"
+
+
 def test_given_weights_skip_pretraining_but_still_seed_the_buffer(tmp_path: Path):
     weights = tmp_path / "given.pt"
     save_weights(weights, DepthNet(), PoseNet())

@@ -82,6 +82,15 @@ class Triplet:
     def batch_size(self) -> int:
         return self.target.shape[0]
 
+    def with_dtype(self, dtype: torch.dtype) -> Triplet:
+        """The triplet with its floating-point tensors in `dtype` (a boolean mask as it is)."""
+        converted = {
+            f.name: value.to(dtype)
+            for f in fields(self)
+            if (value := getattr(self, f.name)) is not None and value.is_floating_point()
+        }
+        return replace(self, **converted)
+
     def to(self, device: torch.device | str) -> Triplet:
         moved = {
             f.name: getattr(self, f.name).to(device)

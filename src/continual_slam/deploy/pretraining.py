@@ -75,7 +75,8 @@ def build_pretraining_triplets(cfg: DictConfig) -> tuple[SceneTriplets, str]:
 
 
 def pretraining_digest(cfg: DictConfig) -> str:
-    """Digest of what determines the pre-trained weights (not the strategy, buffer or paths)."""
+    """Digest of what determines the pre-trained weights (not the strategy, buffer or paths),
+    the intra-op thread count included: it changes how sums are split, so the floats."""
 
     def without_cache_dirs(node):
         if isinstance(node, dict):
@@ -87,6 +88,7 @@ def pretraining_digest(cfg: DictConfig) -> str:
     determining = {
         "version": PRETRAINING_VERSION,
         "seed": int(cfg.pretraining.seed),
+        "intra_op_threads": torch.get_num_threads(),
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "loss": OmegaConf.to_container(cfg.loss, resolve=True),
         "scenes": without_cache_dirs(

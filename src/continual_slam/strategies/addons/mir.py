@@ -16,7 +16,6 @@ strategy's buffer is only read.
 from __future__ import annotations
 
 import copy
-from dataclasses import fields, replace
 from typing import Literal
 
 import torch
@@ -66,7 +65,7 @@ def interference_scores(
         nn.ModuleDict({"depth_net": learner.depth_net, "pose_net": learner.pose_net})
     ).to(score_dtype)
     scoring_loss = copy.deepcopy(loss).to(score_dtype)
-    scored = _floating_as(candidates, score_dtype)
+    scored = candidates.with_dtype(score_dtype)
     copied = dict(networks.named_parameters())
     with torch.no_grad():
         before = forward_triplet(
@@ -79,16 +78,6 @@ def interference_scores(
             networks["depth_net"], networks["pose_net"], scoring_loss, scored, generator=noise()
         )
     return (after.terms.total_per_sample - before.terms.total_per_sample).float()
-
-
-def _floating_as(triplet: Triplet, dtype: torch.dtype) -> Triplet:
-    """The triplet with its floating-point tensors in `dtype` (a boolean mask kept as it is)."""
-    converted = {
-        f.name: value.to(dtype)
-        for f in fields(triplet)
-        if (value := getattr(triplet, f.name)) is not None and value.is_floating_point()
-    }
-    return replace(triplet, **converted)
 
 
 SCORE_DTYPES = {"float64": torch.float64, "float32": torch.float32}
