@@ -60,9 +60,7 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
   automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights
                             # it hides almost every pixel (the identity beats any random warp)
                             # and the networks escape to infinite depth with a constant pose
-                            # (measured at 48x160: 1000 steps with it throughout learnt a
-                            # backward pose, cos -0.78 to the truth; with 300 steps of warm-up
-                            # cos 0.9996, median depth 17 m)
+                            # (with it from the first step a pre-training learnt a backward pose)
   augmentation:             # the authors' (Monodepth2's), per sample; null: none
     _target_: continual_slam.data.augmentation.TripletAugmentation
     flip_probability: 0.5   # mirror the whole triplet
@@ -73,9 +71,9 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
     hue: 0.1
   log_images_every_n_steps: 100
   optimizer:                # the paper's rate. (At 1e-3 the PoseNet learns the metric scale
-    _target_: torch.optim.Adam  # in ~50 steps but settled on sideways motion, which online
-    _partial_: true             # adaptation did not undo; at 1e-4 it starts at millimetre steps
-    lr: 1.0e-4                  # and the online loop learns scale and direction in scene 1.)
+    _target_: torch.optim.Adam  # fast but settled on sideways motion, which online adaptation
+    _partial_: true             # did not undo; at 1e-4 it starts at millimetre steps and the
+    lr: 1.0e-4                  # online loop learns scale and direction in the first scene.)
     betas: [0.9, 0.999]
     foreach: true           # the default per-tensor loop's results bit for bit, in fewer kernels
   lr_scheduler: null        # e.g. CosineAnnealingLR (_partial_, T_max: ${pretraining.steps}),
