@@ -11,6 +11,7 @@ import yaml
 from hydra.utils import get_class
 from tests.testing.configs import compose_config, config_options
 
+from continual_slam.config_groups import GROUP_DESCRIPTIONS
 from continual_slam.registry import REGISTRIES
 
 REGISTRY_GROUPS = {
@@ -19,19 +20,8 @@ REGISTRY_GROUPS = {
     "buffers": "buffer",
     "slam": "slam",
 }
-ALL_GROUPS = [
-    "adaptation",  # conf/adaptation/ holds the presets; `base` is the typed schema
-    "dataset",
-    "stream",
-    "model",
-    "loss",
-    "strategy",
-    "buffer",
-    "slam",
-    "trainer",
-    "logger",
-    "experiment",
-]
+#: the groups train.py chooses one option of (an add-on or environment is mounted with +...@...)
+ALL_GROUPS = [name for name in GROUP_DESCRIPTIONS if name not in ("addon", "environment")]
 
 
 @pytest.mark.parametrize("group", ALL_GROUPS)
