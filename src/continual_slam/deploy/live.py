@@ -7,6 +7,7 @@ them to a `ContinualSLAM` session as one scene and reports a `LiveStatus` after 
 from __future__ import annotations
 
 import itertools
+import logging
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -19,6 +20,8 @@ from continual_slam.data.files import DatasetFormatError
 from continual_slam.data.folder import read_intrinsics, read_speed_csv
 from continual_slam.data.video import jpeg_frame_sizes, warn_if_truncated
 from continual_slam.deploy.session import ContinualSLAM, StepResult
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -192,7 +195,7 @@ def run_live(
             if on_step is not None:
                 on_step(result, status)
     except KeyboardInterrupt:
-        pass  # the scene so far is written below
+        log.info("interrupted after %d frames: the scene so far is written", status.frames)
     if not started:
         raise DatasetFormatError("the source delivered no frame")
     return session.end_scene()

@@ -243,14 +243,13 @@ def _run_stream(
     if heldout_scenes:
         heldout = load_heldout_frames(heldout_scenes, deployment.depth.heldout_frames)
         forgetting = DepthForgetting(heldout, deployment.depth, writer.depth_forgetting_rows)
-        if forgetting.rows:
-            pass  # resumed: the rows so far come from summary.json
-        elif progress.completed_scenes or checkpoint is not None:
+        resumed = bool(progress.completed_scenes) or checkpoint is not None
+        if not forgetting.rows and resumed:  # a resumed run's rows come from summary.json
             log.warning(
                 "%s holds no depth-forgetting rows from the run's start: not tracked", output_dir
             )
             forgetting = None
-        else:  # before the first scene, persisted at once so that a resume keeps it
+        elif not forgetting.rows:  # before the first scene, persisted at once for a resume
             forgetting.add_row("start", strategy.seen_environments, strategy)
             writer.write_summary(command, time.perf_counter() - call_started, forgetting)
     for index in range(len(scenes)):
