@@ -18,6 +18,7 @@ from continual_slam.data.folder import FolderScene
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
 from continual_slam.deploy.stream import Deployment, cpu_trainer, run_stream
+from continual_slam.errors import ConfigError
 from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
@@ -228,3 +229,10 @@ def test_a_session_from_the_config_writes_a_run_folder_and_continues_it(tmp_path
     ContinualSLAM.from_config(
         [*overrides, "dataset.num_frames=3"], output_dir=tmp_path / "run"
     ).close()
+
+
+def test_a_session_refuses_in_scene_checkpoints_before_building_anything(tmp_path):
+    overrides = ["stream=single", "logger=none", "adaptation.checkpoint_every_frames=5"]
+    with pytest.raises(ConfigError, match="adaptation.checkpoint_every_frames: a live session"):
+        ContinualSLAM.from_config(overrides, output_dir=tmp_path / "run")
+    assert not (tmp_path / "run" / "state").exists()

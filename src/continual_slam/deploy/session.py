@@ -35,7 +35,10 @@ from continual_slam.data.types import Frame
 from continual_slam.deploy.outputs import RunWriter
 from continual_slam.deploy.stream import (
     Deployment,
+    SceneEnd,
+    apply_memory_options,
     cpu_trainer,
+    finish_scene,
     fit_scene,
     overlay_callbacks,
     remove_interrupted_writes,
@@ -43,14 +46,15 @@ from continual_slam.deploy.stream import (
     scene_folder_name,
     scene_module,
 )
+from continual_slam.errors import ConfigError
 from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
+from continual_slam.lit.options import AdaptationOptions
 from continual_slam.run_fingerprint import (
     RunFingerprint,
     check_fingerprint,
     has_resumable_state,
 )
 from continual_slam.run_lock import acquire_run_folder, release_run_folder
-from continual_slam.run_state import save_run_state
 from continual_slam.strategies import SceneInfo
 
 _END_OF_SCENE = object()
@@ -172,6 +176,17 @@ class _HandedOverFrames(IterableDataset):
         return self.max_frames
 
 
+def refuse_in_scene_checkpoints(options: AdaptationOptions) -> None:
+    """A session takes no in-scene checkpoints: it cannot replay a scene's frames after a
+    restart (its state is saved at every end_scene)."""
+    if options.checkpoint_every_frames:
+        raise ConfigError(
+            "adaptation.checkpoint_every_frames: a live session cannot replay a scene's frames "
+            "after a restart, so it takes no in-scene checkpoints; set it to 0 (the session "
+            "saves its state at every end_scene)"
+        )
+
+
 class ContinualSLAM:
     """Continual SLAM on frames as they arrive; see the module docstring.
 
@@ -191,9 +206,11 @@ class ContinualSLAM:
         fingerprint: RunFingerprint | None = None,
         force_resume: bool = False,
     ) -> None:
+        refuse_in_scene_checkpoints(deployment.options)
         self.deployment = deployment
         self.output_dir = Path(output_dir)
         self.state_dir = self.output_dir / "state"
+        apply_memory_options(deployment.options)
         acquire_run_folder(self.output_dir)  # until close() (continual_slam.run_lock)
         try:
             remove_interrupted_writes(self.output_dir)
@@ -236,12 +253,14 @@ class ContinualSLAM:
         loss, backend, options and loggers; its stream is not used). config_dir: the folder of
         train.yaml (default: this checkout's conf/)."""
         from continual_slam.deploy.adapt import deployment_from_config, resume_forced
+        from continual_slam.deploy.config_schema import adaptation_options
         from continual_slam.deploy.fingerprint import config_fingerprint
         from continual_slam.deploy.job_config import compose_job_config
         from continual_slam.deploy.preflight import check_before_work
 
         cfg, choices = compose_job_config(overrides or [], Path(output_dir), config_dir)
         check_before_work(cfg, choices=choices)  # its stream and dataset are not the session's
+        refuse_in_scene_checkpoints(adaptation_options(cfg))  # before any pre-training
         init_state = cfg.get("init_state")
         force_resume = resume_forced(cfg)
         # the stream is not the session's: its scenes come from start_scene()
@@ -362,22 +381,21 @@ class ContinualSLAM:
         self._wall_s = self._resume(_END_OF_SCENE, expect_end=True)
         module, scene = self._module, self._scene
         self._forget_scene()
-        index = len(self.progress.completed_scenes)
-        folder_name = scene_folder_name(index, scene)
-        step = self.progress.logger_step + module.frames_total
-        metrics = self.writer.write_scene(folder_name, module, scene, self._wall_s, step)
-        # the summary before the state, as run_stream (RunWriter says why)
-        self.writer.write_summary(None, self._wall_s)
-        self.progress.completed_scenes.append(folder_name)
-        self.progress.logger_step = step
-        strategy = self.deployment.strategy
-        if self._fingerprint_update is not None:  # with the session's first state
+        folder_name = scene_folder_name(len(self.progress.completed_scenes), scene)
+        end = SceneEnd(
+            self.writer,
+            self.state_dir,
+            self.progress,
+            write_summary=lambda: self.writer.write_summary(None, self._wall_s),
+            record_fingerprint=self._record_fingerprint_once,
+        )
+        return finish_scene(self.deployment, end, folder_name, module, scene, self._wall_s)
+
+    def _record_fingerprint_once(self) -> None:
+        """With the session's first state: the settings, where new."""
+        if self._fingerprint_update is not None:
             self._fingerprint_update.save(self.state_dir)
             self._fingerprint_update = None
-        save_run_state(self.state_dir, strategy.state_dict(), self.progress)
-        if strategy.buffer is not None:
-            strategy.buffer.purge()
-        return metrics
 
     def close(self) -> None:
         """End a running scene (writing it and the state) and the loggers, and give back the

@@ -209,8 +209,7 @@ def _run_stream(
     fingerprint_update: FingerprintUpdate | None,
 ) -> Path:
     strategy, options = deployment.strategy, deployment.options
-    if options.mmap_threshold_bytes is not None:
-        fix_mmap_threshold(options.mmap_threshold_bytes)
+    apply_memory_options(options)
     # Eval mode is deliberate: batch norm keeps its running statistics during adaptation.
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
     state_dir = output_dir / "state"
@@ -293,23 +292,63 @@ def _run_stream(
             on_checkpoint=save_checkpoint if options.checkpoint_every_frames else None,
             callbacks=overlay_callbacks(deployment, output_dir / "scenes" / folder_name, scene),
         )
-        step = progress.logger_step + module.frames_total
-        writer.write_scene(folder_name, module, scene, wall_s, step)
-        if forgetting is not None:
-            forgetting.add_row(folder_name, [str(scene.environment)], strategy)
-        # the summary before the state: a kill in between runs the scene again (RunWriter)
-        writer.write_summary(command, time.perf_counter() - call_started, forgetting)
-        progress.completed_scenes.append(folder_name)
-        progress.logger_step = step
-        record_fingerprint_once()
-        save_run_state(state_dir, strategy.state_dict(), progress)
-        remove_scene_checkpoint(state_dir)
-        if strategy.buffer is not None:
-            strategy.buffer.purge()
-        if options.release_heap_after_scene:
-            release_free_heap()
+
+        def summarise(folder_name=folder_name, scene=scene) -> None:
+            if forgetting is not None:
+                forgetting.add_row(folder_name, [str(scene.environment)], strategy)
+            writer.write_summary(command, time.perf_counter() - call_started, forgetting)
+
+        finish_scene(
+            deployment,
+            SceneEnd(writer, state_dir, progress, summarise, record_fingerprint_once),
+            folder_name,
+            module,
+            scene,
+            wall_s,
+        )
     writer.finish(forgetting)
     return output_dir / "summary.json"
+
+
+def apply_memory_options(options: AdaptationOptions) -> None:
+    """The allocator setting of `options` (`mmap_threshold_bytes`), before a run's first scene."""
+    if options.mmap_threshold_bytes is not None:
+        fix_mmap_threshold(options.mmap_threshold_bytes)
+
+
+@dataclass
+class SceneEnd:
+    """Where a finished scene goes: the run's writer, state folder and progress, how the run
+    writes its summary, and how it records its settings with its first state."""
+
+    writer: RunWriter
+    state_dir: Path
+    progress: StreamProgress
+    write_summary: Callable[[], None]
+    record_fingerprint: Callable[[], None]
+
+
+def finish_scene(
+    deployment: Deployment, end: SceneEnd, folder_name: str, module, scene, wall_s: float
+) -> dict:
+    """The end of a scene, the same for `run_stream` and the live session: its folder, the
+    summary, then the state theta_i (the summary first: a kill in between runs the scene again,
+    RunWriter), the in-scene checkpoint removed, the buffer's dropped samples purged and, with
+    `release_heap_after_scene`, the free heap given back. Returns the scene's metrics."""
+    strategy, progress = deployment.strategy, end.progress
+    step = progress.logger_step + module.frames_total
+    metrics = end.writer.write_scene(folder_name, module, scene, wall_s, step)
+    end.write_summary()
+    progress.completed_scenes.append(folder_name)
+    progress.logger_step = step
+    end.record_fingerprint()
+    save_run_state(end.state_dir, strategy.state_dict(), progress)
+    remove_scene_checkpoint(end.state_dir)
+    if strategy.buffer is not None:
+        strategy.buffer.purge()
+    if deployment.options.release_heap_after_scene:
+        release_free_heap()
+    return metrics
 
 
 def adapt_scene(
