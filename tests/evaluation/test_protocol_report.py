@@ -7,14 +7,13 @@ import pytest
 
 from continual_slam.evaluation.protocol.plan import protocol_streams
 from continual_slam.evaluation.protocol.report import (
-    Replicated,
     aq_table,
     differences_table,
     errors_table,
-    rank_marks,
     rq_table,
     update_cycles_table,
 )
+from continual_slam.evaluation.tables import Replicated, rank_marks
 
 ENVIRONMENT = {"k1": "kitti", "k2": "kitti", "r1": "robotcar", "r2": "robotcar"}
 STRATEGIES = ["fixed", "expert", "general", "dual"]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from continual_slam.evaluation.protocol.report import Table
+from continual_slam.evaluation.tables import Table
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
 TABLE_COLUMNS = (

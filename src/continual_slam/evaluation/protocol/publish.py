@@ -10,7 +10,7 @@ from pathlib import Path
 from lightning.pytorch.loggers import Logger, WandbLogger
 
 from continual_slam.evaluation.protocol.figures import FIGURES
-from continual_slam.evaluation.protocol.report import Table
+from continual_slam.evaluation.tables import Table
 
 
 def score_metrics(scores: Mapping[str, Mapping]) -> dict[str, float]:

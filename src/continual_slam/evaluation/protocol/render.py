@@ -42,8 +42,9 @@ import cv2
 from continual_slam.config_groups import config_groups
 from continual_slam.evaluation.overlay import VIDEO_FILE, last_video_frame
 from continual_slam.evaluation.protocol.figures import draw_figures
-from continual_slam.evaluation.protocol.report import Table, build_tables
+from continual_slam.evaluation.protocol.report import build_tables
 from continual_slam.evaluation.run_summary import plot_run_summary, run_summary_table
+from continual_slam.evaluation.tables import Table
 
 COMMAND = "cslam results render"
 RESULT_FILES = ("protocol.json", "summary.json", "table.json")
