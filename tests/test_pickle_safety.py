@@ -83,7 +83,7 @@ def test_a_pretraining_resume_refuses_a_crafted_checkpoint_by_name(tmp_path: Pat
     marker = tmp_path / "ran"
     checkpoint = _craft(tmp_path / "run" / "checkpoints" / "last.ckpt", marker)
     with pytest.raises(
-        ValueError, match=r"checkpoints/last\.ckpt cannot be read as a weights-only"
+        ValueError, match=r"resume: the checkpoint .*checkpoints/last\.ckpt cannot be read"
     ):
         run_pretraining(cfg, tmp_path / "run")
     assert not marker.exists() and checkpoint.exists()

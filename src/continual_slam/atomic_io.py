@@ -1,4 +1,5 @@
-"""Atomic file writes: readers see the old content or the new, never a mix or a torn file."""
+"""Atomic file writes: readers see the old content or the new, never a mix or a torn file;
+and the one safe reader of the torch files written so (`load_torch_file`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
+
+from continual_slam.errors import InputFileError, MissingFileError
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -59,3 +62,30 @@ def atomic_torch_save(path: str | Path, obj: Any) -> None:
     buffer = io.BytesIO()
     torch.save(obj, buffer)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def load_torch_file(path: str | Path, what: str) -> Any:
+    """The tensors and plain values saved in `path`, on the CPU, read with weights_only (no
+    pickled code runs). `what` names the file's role in the errors: MissingFileError when it is
+    not there, InputFileError naming the file and torch's reason when it cannot be read
+    (truncated, foreign, or pickled objects)."""
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"{what} {path} is missing")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # torch raises several types for truncated or foreign files
+        raise InputFileError(
+            f"{what} {path} cannot be read (truncated or foreign): {torch_load_reason(error)}"
+        ) from error
+
+
+def torch_load_reason(error: Exception) -> str:
+    """The line of a torch.load failure that says what is wrong with the file (torch wraps the
+    unpickler's reason in a paragraph about the weights_only default)."""
+    text = str(error)
+    marker = "WeightsUnpickler error:"
+    if marker in text:
+        text = text.split(marker, 1)[1]
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[0] if lines else type(error).__name__

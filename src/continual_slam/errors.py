@@ -1,8 +1,8 @@
 """The errors a user can fix: a setting, a file or a folder given wrongly.
 
-Their message names what is wrong and what is valid. The command line (`python train.py`,
-`cslam`) prints it in one line without a traceback (`continual_slam.cli.errors`); any other
-exception is a fault of the program and keeps its traceback.
+Their message names what is wrong and what is valid, so a front end can show it alone, in one
+line and without a traceback; any other exception is a fault of the program and keeps its
+traceback.
 """
 
 from __future__ import annotations
@@ -23,14 +23,3 @@ class InputFileError(UserError, ValueError):
 
 class MissingFileError(InputFileError, FileNotFoundError):
     """A file or folder the user named does not exist; the message names it."""
-
-
-def torch_load_reason(error: Exception) -> str:
-    """The line of a torch.load failure that says what is wrong with the file (torch wraps the
-    unpickler's reason in a paragraph about the weights_only default)."""
-    text = str(error)
-    marker = "WeightsUnpickler error:"
-    if marker in text:
-        text = text.split(marker, 1)[1]
-    lines = [line.strip() for line in text.splitlines() if line.strip()]
-    return lines[0] if lines else type(error).__name__

@@ -14,10 +14,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import torch
-
-from continual_slam.atomic_io import atomic_torch_save, atomic_write_bytes
-from continual_slam.errors import InputFileError, torch_load_reason
+from continual_slam.atomic_io import atomic_torch_save, atomic_write_bytes, load_torch_file
 
 STATE_FILE = "strategy.pt"
 PROGRESS_FILE = "progress.json"
@@ -78,7 +75,7 @@ def load_run_state(state_dir: Path) -> tuple[dict, StreamProgress] | None:
     path = Path(state_dir) / STATE_FILE
     if not path.exists():
         return None
-    saved = _load(path)
+    saved = load_torch_file(path, "run state")
     if not isinstance(saved, dict) or "strategy" not in saved or "progress" not in saved:
         raise ValueError(f"run state {path} is not a continual_slam state file")
     return saved["strategy"], StreamProgress(**saved["progress"])
@@ -111,7 +108,7 @@ def load_scene_checkpoint(state_dir: Path) -> SceneCheckpoint | None:
     path = Path(state_dir) / SCENE_CHECKPOINT_FILE
     if not path.exists():
         return None
-    saved = _load(path)
+    saved = load_torch_file(path, "run state")
     keys = {"strategy", "progress", "scene_folder", "module"}
     if not isinstance(saved, dict) or not keys <= set(saved):
         raise ValueError(f"scene checkpoint {path} is not a continual_slam checkpoint")
@@ -125,12 +122,3 @@ def load_scene_checkpoint(state_dir: Path) -> SceneCheckpoint | None:
 
 def remove_scene_checkpoint(state_dir: Path) -> None:
     (Path(state_dir) / SCENE_CHECKPOINT_FILE).unlink(missing_ok=True)
-
-
-def _load(path: Path):
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:
-        raise InputFileError(
-            f"run state {path} cannot be read (truncated or foreign): {torch_load_reason(error)}"
-        ) from error

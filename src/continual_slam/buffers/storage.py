@@ -7,9 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
-from continual_slam.atomic_io import atomic_torch_save
+from continual_slam.atomic_io import atomic_torch_save, load_torch_file
 from continual_slam.buffers.sample import ReplaySample
 
 
@@ -59,14 +57,7 @@ class DiskStorage:
         atomic_torch_save(self._path(key), sample.to_dict())
 
     def get(self, key: int) -> ReplaySample:
-        path = self._path(key)
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=True)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"replay sample file {path} is missing") from None
-        except Exception as error:  # truncated or foreign file
-            raise ValueError(f"replay sample file {path} cannot be read: {error}") from error
-        return ReplaySample.from_dict(data)
+        return ReplaySample.from_dict(load_torch_file(self._path(key), "replay sample file"))
 
     def delete(self, key: int) -> None:
         # The file stays until the next saved state no longer lists it (see `purge`), so a crash

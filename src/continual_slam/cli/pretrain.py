@@ -12,6 +12,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader, random_split
 
+from continual_slam.atomic_io import load_torch_file
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
 from continual_slam.deploy.build import build_loggers, build_networks, build_scenes, build_trainer
@@ -115,13 +116,11 @@ def _resume_checkpoint(cfg: DictConfig, checkpoint_dir: str | Path) -> Path | No
 
 
 def _check_weights_only(path: Path) -> None:
-    """Raise ValueError naming `path` unless it reads with `weights_only=True` (no pickled code
-    runs, whatever TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD says): Lightning's own refusal would not
+    """Raise InputFileError naming `path` unless it reads with `weights_only=True` (no pickled
+    code runs, whatever TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD says): Lightning's own refusal would not
     name the file."""
-    try:
-        torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # torch raises several types for foreign or truncated files
-        raise ValueError(
-            f"resume: {path.resolve()} cannot be read as a weights-only checkpoint (pickled code "
-            f"or a truncated file; delete it to pre-train from the start): {error}"
-        ) from error
+    load_torch_file(
+        path.resolve(),
+        "resume: the checkpoint (pickled code or a truncated file; delete it to pre-train from "
+        "the start)",
+    )

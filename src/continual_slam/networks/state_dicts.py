@@ -12,10 +12,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import torch
 from torch import Tensor, nn
 
-from continual_slam.errors import InputFileError, MissingFileError, torch_load_reason
+from continual_slam.atomic_io import load_torch_file
 
 MAX_LISTED = 10  # keys named in an error message
 
@@ -28,17 +27,8 @@ def identity_key(key: str) -> str:
 
 
 def torch_load(path: Path) -> Any:
-    """The tensors and plain values saved in `path` (weights_only: no pickled code runs), on the
-    CPU; MissingFileError or InputFileError (naming the file, with the first line of torch's
-    reason) when it is not there or not a torch file."""
-    if not path.is_file():
-        raise MissingFileError(f"checkpoint file not found: {path}")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for truncated or foreign files
-        raise InputFileError(
-            f"{path}: cannot be read as a torch checkpoint ({torch_load_reason(err)})"
-        ) from err
+    """A weights file's contents (`continual_slam.atomic_io.load_torch_file`)."""
+    return load_torch_file(path, "checkpoint file")
 
 
 def read_state_dict(path: str | Path) -> dict[str, Any]:
