@@ -8,8 +8,9 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
+
+from continual_slam.deploy.job_config import job_config
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
@@ -26,17 +27,8 @@ def hydra_job_config(
 ) -> Iterator[DictConfig]:
     """The composed config as a job of train.py sees it, with Hydra's own node set (so that
     `${hydra:runtime.output_dir}` resolves, to `output_dir`) while the block runs."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name=config_name, overrides=overrides, return_hydra_config=True)
-    with open_dict(cfg):
-        cfg.hydra.runtime.output_dir = str(output_dir)
-    HydraConfig.instance().set_config(cfg)
-    try:
-        with open_dict(cfg):
-            del cfg["hydra"]
+    with job_config(overrides, output_dir, CONF_DIR, config_name) as (cfg, _choices):
         yield cfg
-    finally:
-        HydraConfig.instance().cfg = None
 
 
 def config_options(group: str) -> list[str]:

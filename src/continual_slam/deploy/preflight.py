@@ -85,8 +85,9 @@ HYDRA_NODE_KEYS = frozenset({"_target_", "_partial_", "_convert_", "_recursive_"
 
 def check_before_work(
     cfg: DictConfig, overrides: Sequence[str] = (), choices: Mapping[str, str] | None = None
-) -> None:
-    """Refuse a config the job cannot run as the user meant (see the module docstring).
+) -> DictConfig:
+    """Refuse a config the job cannot run as the user meant (see the module docstring);
+    returns it with every value resolved.
 
     overrides: the command line's overrides (Hydra's `overrides.task`); choices: the config
     groups' chosen options (Hydra's `runtime.choices`), to name the file a missing value is in.
@@ -101,6 +102,7 @@ def check_before_work(
     check_weights_file(resolved)
     for path, node in target_nodes(resolved):
         check_target_options(node, path)
+    return resolved
 
 
 def check_top_level_keys(cfg: DictConfig, known: frozenset[str]) -> None:

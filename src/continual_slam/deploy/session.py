@@ -255,11 +255,12 @@ class ContinualSLAM:
         from continual_slam.deploy.adapt import deployment_from_config, resume_forced
         from continual_slam.deploy.config_schema import adaptation_options
         from continual_slam.deploy.fingerprint import config_fingerprint
-        from continual_slam.deploy.job_config import compose_job_config
+        from continual_slam.deploy.job_config import job_config
         from continual_slam.deploy.preflight import check_before_work
 
-        cfg, choices = compose_job_config(overrides or [], Path(output_dir), config_dir)
-        check_before_work(cfg, choices=choices)  # its stream and dataset are not the session's
+        with job_config(overrides or [], Path(output_dir), config_dir) as (composed, choices):
+            # resolved while Hydra's node is set; the stream and dataset are not the session's
+            cfg = check_before_work(composed, choices=choices)
         refuse_in_scene_checkpoints(adaptation_options(cfg))  # before any pre-training
         init_state = cfg.get("init_state")
         force_resume = resume_forced(cfg)
