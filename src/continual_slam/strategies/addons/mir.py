@@ -30,6 +30,33 @@ from continual_slam.registry import ADDONS
 from continual_slam.strategies.addons.base import StrategyAddon, trainable_parameters
 
 
+class ScoringCopy:
+    """A learner's networks and a loss in `dtype`, kept from frame to frame: `refreshed` copies
+    the learner's current weights into it in place, so a frame allocates no new networks (the
+    copy is rebuilt only on its first use or when the learner changed device)."""
+
+    def __init__(self, dtype: torch.dtype) -> None:
+        self.dtype = dtype
+        self.networks: nn.ModuleDict | None = None
+        self.loss: SelfSupervisedLoss | None = None
+
+    def refreshed(
+        self, learner: Learner, loss: SelfSupervisedLoss
+    ) -> tuple[nn.ModuleDict, SelfSupervisedLoss]:
+        source = nn.ModuleDict({"depth_net": learner.depth_net, "pose_net": learner.pose_net})
+        device = next(source.parameters()).device
+        if self.networks is None or next(self.networks.parameters()).device != device:
+            self.networks = copy.deepcopy(source).to(self.dtype)
+            self.loss = copy.deepcopy(loss).to(self.dtype)
+            return self.networks, self.loss
+        with torch.no_grad():
+            for mine, theirs in zip(
+                self.networks.state_dict().values(), source.state_dict().values(), strict=True
+            ):
+                mine.copy_(theirs)
+        return self.networks, self.loss
+
+
 def interference_scores(
     learner: Learner,
     loss: SelfSupervisedLoss,
@@ -38,6 +65,7 @@ def interference_scores(
     virtual_lr: float,
     score_dtype: torch.dtype = torch.float64,
     noise_seed: int = 0,
+    scoring: ScoringCopy | None = None,
 ) -> Tensor:
     """(N,) for N candidate triplets: their loss after a virtual gradient step of size
     `virtual_lr` on the online triplet's loss minus their loss before it.
@@ -48,7 +76,8 @@ def interference_scores(
     virtual_lr = 1e-4, in float64 it is negligible. Every forward draws the auto-mask's
     tie-breaking noise from a generator seeded with `noise_seed`, so the losses before and after
     the step see the same noise (different noise flips tied pixels and swamps the score) and the
-    global random state is not touched. The learner is never modified."""
+    global random state is not touched. The learner is never modified. `scoring`: the copy to
+    reuse (MirAddon keeps one; its dtype is used), else a new one in `score_dtype`."""
     parameters = trainable_parameters(learner)
 
     def noise() -> torch.Generator:
@@ -61,10 +90,9 @@ def interference_scores(
         gradients = torch.autograd.grad(
             online_loss.terms.total, list(parameters.values()), allow_unused=True
         )
-    networks = copy.deepcopy(
-        nn.ModuleDict({"depth_net": learner.depth_net, "pose_net": learner.pose_net})
-    ).to(score_dtype)
-    scoring_loss = copy.deepcopy(loss).to(score_dtype)
+    scoring = scoring or ScoringCopy(score_dtype)
+    networks, scoring_loss = scoring.refreshed(learner, loss)
+    score_dtype = scoring.dtype
     scored = candidates.with_dtype(score_dtype)
     copied = dict(networks.named_parameters())
     with torch.no_grad():
@@ -108,7 +136,7 @@ class MirAddon(StrategyAddon):
             raise ValueError(
                 f"mir score_dtype must be one of {sorted(SCORE_DTYPES)}, got {score_dtype!r}"
             )
-        self.score_dtype = SCORE_DTYPES[score_dtype]
+        self.scoring = ScoringCopy(SCORE_DTYPES[score_dtype])  # reused frame after frame
         self.loss = loss
         self.candidates = candidates
         self.virtual_lr = virtual_lr
@@ -145,8 +173,8 @@ class MirAddon(StrategyAddon):
             online,
             collate_triplets(triplets),
             self.virtual_lr,
-            self.score_dtype,
-            noise_seed,
+            noise_seed=noise_seed,
+            scoring=self.scoring,
         ).split([len(per_environment) for per_environment in drawn])
         chosen = [
             per_environment[int(score.argmax())]
