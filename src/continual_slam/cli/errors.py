@@ -27,11 +27,12 @@ def full_errors_wanted() -> bool:
     return os.environ.get("HYDRA_FULL_ERROR", "") == "1"
 
 
-def report_user_error(error: UserError) -> int:
-    """Print `error: <message>` on stderr (and keep it in the log); returns the exit status."""
+def report_error(error: Exception, status: int = USER_ERROR_STATUS) -> int:
+    """Print `error: <message>` on stderr (and keep it in the log); returns `status`, the exit
+    status to end with."""
     log.debug("refused: %s", error)  # a run's log file keeps it beside the console line
     print(f"error: {error}", file=sys.stderr)
-    return USER_ERROR_STATUS
+    return status
 
 
 @contextmanager
@@ -43,4 +44,4 @@ def user_errors_reported(verbose: bool = False) -> Iterator[None]:
     except UserError as error:
         if verbose or full_errors_wanted():
             raise
-        raise SystemExit(report_user_error(error)) from None
+        raise SystemExit(report_error(error)) from None

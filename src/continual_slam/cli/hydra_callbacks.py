@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from continual_slam.cli.errors import report_error
 from continual_slam.run_lock import RunFolderBusy, acquire_run_folder, release_run_folder
 
 
@@ -22,8 +22,7 @@ class RunFolderLock(Callback):
             acquire_run_folder(_run_dir(config))
         except RunFolderBusy as error:
             # Hydra turns a callback's exception into a warning and runs on: exit here instead
-            print(f"error: {error}", file=sys.stderr)
-            raise SystemExit(1) from None
+            raise SystemExit(report_error(error, status=1)) from None
 
     def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
         release_run_folder(_run_dir(config))

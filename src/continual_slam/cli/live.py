@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 from continual_slam.cli.arguments import positive_float, positive_int
+from continual_slam.cli.errors import report_error
 
 
 def add_live_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -72,8 +72,7 @@ def run_live_command(args: argparse.Namespace) -> int:
         speed_at = speed_reader(args.speed_csv, args.speed_mps)
         ground_truth = None if args.poses is None else read_kitti_poses(args.poses)
     except (OSError, TimeoutError) as error:  # a camera or file the system cannot open
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+        return report_error(error)
     from continual_slam.deploy.session import ContinualSLAM
 
     session = ContinualSLAM.from_config(args.overrides, output_dir=out)
@@ -91,8 +90,8 @@ def run_live_command(args: argparse.Namespace) -> int:
             speed_description=speed_source(args.speed_csv, args.speed_mps),
         )
     except TimeoutError as error:  # the camera stopped delivering
-        print(f"\nerror: {error}", file=sys.stderr)
-        return 2
+        print()  # after the status line
+        return report_error(error)
     finally:
         session.close()
     ate = metrics.get("ate_m")

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from continual_slam.cli import listing
-from continual_slam.cli.errors import full_errors_wanted, report_user_error
+from continual_slam.cli.errors import full_errors_wanted, report_error
 from continual_slam.cli.eval import add_eval_parser
 from continual_slam.cli.live import add_live_parser
 from continual_slam.cli.results import add_results_parser
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as error:
         if args.verbose or full_errors_wanted():
             raise
-        return report_user_error(error)
+        return report_error(error)
 
 
 if __name__ == "__main__":

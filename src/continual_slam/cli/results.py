@@ -8,6 +8,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from continual_slam.cli.errors import report_error
+
 
 def add_results_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add the `results` subcommand to the `cslam` parser."""
@@ -79,8 +81,7 @@ def _add(args: argparse.Namespace) -> int:
         finished = None if progress is None else list(progress.completed_scenes)
         target, copied, drawn = publish_result(args.run_dir, results_dir, args.name, finished)
     except (FileNotFoundError, ValueError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 1
+        return report_error(error, status=1)
     print(f"copied {len(copied)} file(s) into {target}")
     for path in drawn:
         print(f"drew {path}")
