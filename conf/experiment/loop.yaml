@@ -7,19 +7,47 @@
 # path (ate_m) with the odometry alone (ate_m_odometry), the map after closure (map_fscore_50cm)
 # with the odometry's (map_odometry_fscore_50cm), and the loops with the true revisits
 # (loop_precision, loop_recall); docs/loop_closure.md has the committed runs.
-# Pre-training as the main job's (cached and shared with it): two cityscapes_like scenes.
-# (Two more cityscapes_like routes that turn a corner, at this scene's 10 Hz and speeds or at
-# the city's own 17 Hz, made the 800 steps collapse to near-minimum depth and millimetre steps;
-# docs/loop_closure.md.)
-# A run takes about 7 min here after the pre-training.
+# Pre-training: the main job's two cityscapes_like scenes (slow and straight: 6.5 m each, no
+# turn) and two other routes of the same city driven at this scene's frame rate and speeds, each
+# turning one corner (10 Hz, 7-9 m/s, 90 and 101 degrees, up to 3.2 deg and 0.86 m per frame),
+# 800 steps as the main job.
+# Departure from the paper: the velocity loss weighs 0.5 (the paper's lambda is 0.05), in the
+# pre-training and online. With 0.05 the turning pre-training collapses to a depth near the
+# DepthNet's minimum and millimetre steps, from which the deployment does not recover; with 0.5
+# its steps follow the truth (docs/loop_closure.md).
 defaults:
   - override /slam: gtsam
+loss:
+  velocity_weight: 0.5      # the paper's 0.05 collapses the turning pre-training (see above)
 pretraining:
   seed: 0                   # replicates (seed=1, 2 with stream.scenes.0.scene=2, 4) share one
                             # pre-training, as the protocol's replicates do
 stream:
   height: 32
   width: 96
+  pretraining_scenes:
+    - &cityscapes_scene
+      _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
+      environment: cityscapes_like
+      scene: 1
+      num_frames: 100
+      height: ${stream.height}
+      width: ${stream.width}
+      cache_dir: ${stream.cache_dir}
+    - {<<: *cityscapes_scene, scene: 3}
+    - &turning_scene
+      <<: *cityscapes_scene
+      environment:
+        name: cityscapes_like   # the same city (one environment), driven faster and turning
+        base: cityscapes_like
+        fps: 10.0
+        block_length_m: [28.0, 40.0]
+        cruise_speed_mps: [7.0, 9.0]
+        start_from_rest_probability: 0.0
+        stop_probability: 0.0
+      scene: 0
+      num_frames: 150
+    - {<<: *turning_scene, scene: 2}
   scenes:
     - _target_: continual_slam.synthetic.dataset.SyntheticSceneDataset
       environment:
