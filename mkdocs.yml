@@ -76,7 +76,7 @@ nav:
   - API reference:
       - api/index.md
       - Deployment: api/deploy.md
-      - Adaptation options: api/options.md
+      - Online adaptation: api/options.md
       - Strategies: api/strategies.md
       - Replay buffers: api/buffers.md
       - SLAM backends: api/slam.md

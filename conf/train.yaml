@@ -9,7 +9,7 @@ defaults:
   - slam: gtsam              # loop closure, pose graph, dense map (odometry: chaining alone)
   - trainer: cpu
   - logger: wandb
-  - adaptation: base         # typed: continual_slam.lit.options.AdaptationOptions
+  - adaptation: base         # typed: continual_slam.adaptation.options.AdaptationOptions
   - _self_
   - experiment: null        # last: an experiment overrides this file's values too
 
@@ -23,7 +23,7 @@ checks: {}                  # pipeline checks: {metrics.json key: minimum}; the 
                             # some scene reaches each (experiment=smoke_slam: a loop, a map)
 
 # adaptation: the online updates' options, a typed schema with one default each: the fields
-# of continual_slam.lit.options.AdaptationOptions (each explained in its docstring), composed
+# of continual_slam.adaptation.options.AdaptationOptions (each explained in its docstring), composed
 # from `adaptation: base` above; `python train.py --cfg job --package adaptation` prints them.
 # Set any of them here or on the command line: adaptation.update_cycles=3 (c in the paper),
 # adaptation.min_distance_m, adaptation.fast_path, adaptation.automask (off; the authors: on),

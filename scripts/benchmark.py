@@ -23,10 +23,10 @@ from pathlib import Path
 
 import torch
 
+from continual_slam.adaptation.fast_path import FastPathOptions
+from continual_slam.adaptation.options import AsynchronousOptions
 from continual_slam.benchmarking import benchmark, compose_benchmark_config, parse_fast_path
 from continual_slam.deploy.config_schema import adaptation_options
-from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.options import AsynchronousOptions
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 

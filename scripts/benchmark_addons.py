@@ -29,13 +29,13 @@ from pathlib import Path
 import lightning as L
 import torch
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.deploy.stream import Deployment, adapt_scene
 from continual_slam.evaluation.table_result import script_command, write_table_result
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import ADDONS, STRATEGIES

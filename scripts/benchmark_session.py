@@ -6,7 +6,8 @@
 The batch job's time per adapted frame is the interval between the ends of consecutive
 training steps inside its Trainer (the step, Lightning's work around it and reading the next
 frame); the session's is the wall time of `ContinualSLAM.step()` on the same frame handed over
-as uint8 RGB (conversion, hand-over to the worker thread, the same loop, the result). Both start
+as uint8 RGB (conversion to the networks' tensor, the same per-frame step called directly, the
+result). Both start
 from the same seeded weights; the runs alternate (batch, session, batch, ...) in this process,
 so a change of the machine's load hits both alike. Prints the medians over the timed adapted
 frames, their ratio and the load average; `--table DIR` also writes DIR/table.json for the docs
@@ -30,13 +31,13 @@ import lightning as L
 import numpy as np
 import torch
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
 from continual_slam.deploy.stream import Deployment, adapt_scene
 from continual_slam.evaluation.table_result import script_command, write_table_result
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import STRATEGIES

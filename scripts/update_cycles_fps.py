@@ -19,8 +19,8 @@ import logging
 import warnings
 from pathlib import Path
 
+from continual_slam.adaptation.fast_path import FastPathOptions
 from continual_slam.benchmarking import benchmark, compose_benchmark_config
-from continual_slam.lit.fast_path import FastPathOptions
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 PAPER_RELATIVE_FPS = {1: 1.00, 2: 0.56, 3: 0.40, 4: 0.30, 5: 0.24, 6: 0.20}

@@ -1,5 +1,5 @@
 # The fast preset: python train.py adaptation=fast
-# The exact step's options (adaptation/base: continual_slam.lit.options.AdaptationOptions) with
+# The exact step's options (adaptation/base: continual_slam.adaptation.options.AdaptationOptions) with
 # these approximations on, each an option of its own that can be set alone as well;
 # docs/performance.md measures the preset against the authors' step and its accuracy cost.
 defaults:

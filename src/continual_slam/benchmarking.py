@@ -26,6 +26,8 @@ from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, open_dict
 
+from continual_slam.adaptation.fast_path import FastPathOptions
+from continual_slam.adaptation.options import AsynchronousOptions
 from continual_slam.allocator import fix_mmap_threshold
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
@@ -33,8 +35,6 @@ from continual_slam.deploy.adapt import build_adaptation_loss, build_strategy
 from continual_slam.deploy.build import build_trainer
 from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.deploy.stream import Deployment, adapt_scene
-from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.strategies import ContinualStrategy
 
 ENVIRONMENT = "bench"
@@ -76,13 +76,14 @@ class FrameTimer(L.Callback):
 
     def on_train_batch_start(self, trainer, module, batch, batch_idx) -> None:
         _synchronize(module.device)
-        self._used_before = module.frames_used
+        self._used_before = module.adaptation.frames_used
         self._started = time.perf_counter()
 
     def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
         _synchronize(module.device)
         elapsed = time.perf_counter() - self._started
-        if module.frames_used > self._used_before and len(module.window) == 3:
+        adaptation = module.adaptation
+        if adaptation.frames_used > self._used_before and len(adaptation.window) == 3:
             self.seconds.append(elapsed)
 
 
@@ -96,7 +97,7 @@ class AdaptedFrameIntervals(L.Callback):
 
     def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
         now = time.perf_counter()
-        if module.frame_records[-1].losses and self._last_end is not None:
+        if module.adaptation.frame_records[-1].losses and self._last_end is not None:
             self.seconds.append(now - self._last_end)
         self._last_end = now
 

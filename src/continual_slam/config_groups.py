@@ -24,7 +24,7 @@ GROUP_DESCRIPTIONS = {
     "trainer": "the Lightning Trainer",
     "logger": "experiment loggers",
     "adaptation": "the online updates' options; `base` is the typed schema "
-    "(continual_slam.lit.options.AdaptationOptions), a file a preset over it",
+    "(continual_slam.adaptation.options.AdaptationOptions), a file a preset over it",
     "environment": "synthetic environments of your own: `+environment@dataset.environment=<name>`",
     "experiment": "bundles of overrides (`conf/experiment/<name>.yaml` says what each is for)",
 }

@@ -13,10 +13,10 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
+from continual_slam.adaptation.fast_path import FastPathOptions
 from continual_slam.deploy.adapt import build_adaptation_loss, run_adaptation
 from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
-from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.run_state import load_run_state
 
 TWO_SCENES = [

@@ -3,11 +3,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from continual_slam.adaptation.frame_gate import MinDistanceGate
 from continual_slam.data.keyframes import keyframe_indices
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import Frame
-from continual_slam.lit.frame_gate import MinDistanceGate
 
 
 @settings(max_examples=60, deadline=None)

@@ -13,12 +13,12 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 from tests.testing.configs import CONF_DIR, compose_config
 
-from continual_slam.deploy.config_schema import adaptation_options
-from continual_slam.lit.options import (
+from continual_slam.adaptation.options import (
     AdaptationOptions,
     AdaptiveCyclesOptions,
     AsynchronousOptions,
 )
+from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.networks import PoseNet
 
 # A valid value other than the default for every option (nested ones with a dotted name).

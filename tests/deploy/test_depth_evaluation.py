@@ -11,6 +11,7 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.depth_evaluation import (
@@ -20,7 +21,6 @@ from continual_slam.deploy.depth_evaluation import (
 )
 from continual_slam.deploy.stream import Deployment, cpu_trainer, run_stream
 from continual_slam.evaluation.depth_metrics import score_depth
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend

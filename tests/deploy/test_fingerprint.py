@@ -11,9 +11,9 @@ import pytest
 from omegaconf import OmegaConf, open_dict
 from tests.testing.configs import compose_config
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.fingerprint import NEUTRAL_KEYS, config_fingerprint, is_neutral
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.run_fingerprint import (
     FINGERPRINT_FILE,
     FingerprintMismatch,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import json
 from pathlib import Path
@@ -13,13 +14,13 @@ import numpy as np
 import pytest
 import torch
 
+from continual_slam.adaptation.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.folder import FolderScene
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM
 from continual_slam.deploy.stream import Deployment, cpu_trainer, run_stream
 from continual_slam.errors import ConfigError
-from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend
@@ -236,3 +237,108 @@ def test_a_session_refuses_in_scene_checkpoints_before_building_anything(tmp_pat
     with pytest.raises(ConfigError, match="adaptation.checkpoint_every_frames: a live session"):
         ContinualSLAM.from_config(overrides, output_dir=tmp_path / "run")
     assert not (tmp_path / "run" / "state").exists()
+
+
+# --- every option means the same in a session and in run_stream --------------------------------
+
+#: a value other than the default for each option both paths read, as one run each tests it
+ONE_CHANGED = {
+    "update_cycles": 3,
+    "min_distance_m": 1.0,
+    "fast_path": False,
+    "split_replay": True,
+    "channels_last": True,
+    "max_speed_mps": 5.0,
+    "max_consecutive_faults": 1,
+    "release_heap_after_scene": False,
+    "autocast": "bfloat16",
+    "adaptive_cycles.enabled": True,
+    "adaptive_cycles.min_relative_decrease": 0.5,
+    "adaptive_cycles.min_cycles": 2,
+    "adaptive_cycles.learners": ["generalizer"],
+    # the one deterministic asynchronous setting: one frame of lag, frames not paced
+    "asynchronous.enabled": True,
+    "asynchronous.max_lag_frames": 1,
+}
+#: options a run of both paths cannot compare, and why
+NOT_COMPARED = {
+    "checkpoint_every_frames": "refused by a session (it cannot replay a scene's frames)",
+    "num_workers": "DataLoader workers: a session's frames come from its caller",
+    "mmap_threshold_bytes": "process-wide, set by the same apply_memory_options in both paths "
+    "(set here it would stay for the rest of the test process)",
+    "asynchronous.realtime": "paces frames by their timestamps: which triplets the worker "
+    "adapts on depends on timing, in either path",
+    "freeze_encoders": "read where a config builds the strategy, before either path runs",
+    "loss_scales": "read where a config builds the loss, before either path runs",
+    "automask": "read where a config builds the loss, before either path runs",
+    "optimizer": "read where a config builds the strategy, before either path runs",
+}
+#: what the options above need beside them
+COMPANIONS = {
+    "adaptive_cycles.min_relative_decrease": {"adaptive_cycles.enabled": True},
+    "adaptive_cycles.min_cycles": {"adaptive_cycles.enabled": True},
+    "adaptive_cycles.learners": {"adaptive_cycles.enabled": True},
+    "asynchronous.enabled": {"asynchronous.realtime": False, "asynchronous.max_lag_frames": 1},
+    "asynchronous.max_lag_frames": {"asynchronous.enabled": True, "asynchronous.realtime": False},
+}
+
+
+def _option_names(cls, prefix: str = "") -> list[str]:
+    names = []
+    for option in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(option.default_factory):
+            names += _option_names(option.default_factory, f"{prefix}{option.name}.")
+        else:
+            names.append(f"{prefix}{option.name}")
+    return names
+
+
+def _with(options: AdaptationOptions, changes: dict) -> AdaptationOptions:
+    nested: dict[str, dict] = {}
+    flat = {}
+    for name, value in changes.items():
+        group, _, key = name.rpartition(".")
+        if group:
+            nested.setdefault(group, {})[key] = value
+        else:
+            flat[name] = value
+    for group, values in nested.items():
+        flat[group] = dataclasses.replace(getattr(options, group), **values)
+    return dataclasses.replace(options, **flat)
+
+
+def test_every_option_is_compared_or_says_why_not():
+    assert not set(ONE_CHANGED) & set(NOT_COMPARED)
+    assert set(ONE_CHANGED) | set(NOT_COMPARED) == set(_option_names(AdaptationOptions))
+
+
+@pytest.fixture(scope="module")
+def one_scene(tmp_path_factory) -> FolderScene:
+    return _write_folder_scene(tmp_path_factory.mktemp("data") / "cam", seed=0, environment="e")
+
+
+@pytest.mark.slow  # one batch run and one session per option: about 4 min on 2 cores
+@pytest.mark.parametrize("option", sorted(ONE_CHANGED))
+def test_an_option_gives_the_same_files_in_a_session_and_in_run_stream(tmp_path, one_scene, option):
+    options = _with(AdaptationOptions(update_cycles=2), {option: ONE_CHANGED[option]})
+    options = _with(options, COMPANIONS.get(option, {}))
+    assert options != AdaptationOptions(update_cycles=2)
+    batch_dir, live_dir = tmp_path / "batch", tmp_path / "live"
+    run_stream(_deployment(DualNetworkStrategy, batch_dir, options), [one_scene], batch_dir)
+    session = ContinualSLAM(_deployment(DualNetworkStrategy, live_dir, options), live_dir)
+    session.start_scene(
+        one_scene.environment, one_scene.K.numpy(), (HEIGHT, WIDTH), name=one_scene.scene_name
+    )
+    for index, path in enumerate(one_scene.image_paths):
+        rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+        session.step(rgb, one_scene.times_s[index], one_scene.speeds_mps[index])
+    session.close()
+    assert _files(live_dir) == _files(batch_dir) and len(_files(batch_dir)) == 2
+    live, batch = (
+        json.loads((d / "scenes" / "00_e_cam" / "metrics.json").read_text())
+        for d in (live_dir, batch_dir)
+    )
+    timed = {k for k in batch if "seconds" in k or k.startswith("pose_latency")}
+    timed.add("speed_source")  # the session's speeds are step() arguments, the batch's a file
+    differing = {k for k in batch.keys() | live.keys() if live.get(k) != batch.get(k)} - timed
+    assert not differing, {k: (live.get(k), batch.get(k)) for k in differing}

@@ -12,11 +12,11 @@ import torch
 from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.stream import Deployment, cpu_trainer, run_stream
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend

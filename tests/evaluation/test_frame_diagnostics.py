@@ -80,8 +80,9 @@ def dual_run(tmp_path_factory):
     scene = SceneWithKnownSkips()
     logger = CSVLogger(folder / "logs", name="csv")
     module = run_scene(
-        make_strategy("dual"), scene, update_cycles=2, min_distance_m=0.2, logger=logger
+        make_strategy("dual"), scene, update_cycles=2, min_distance_m=0.2, loggers=[logger]
     )
+    logger.save()  # what a Trainer does at the end of its fit
     write_scene_outputs(folder, module, scene, wall_s=0.0)
     columns, rows = write_frame_diagnostics(folder, module, scene)
     return folder, module, scene, columns, rows, Path(logger.log_dir)

@@ -17,7 +17,6 @@ from tests.testing.engine import make_strategy, run_scene, tiny_scene
 from continual_slam.registry import ADDONS
 
 DEVICE = os.environ.get("CSLAM_PARITY_DEVICE", "cuda")
-ACCELERATOR = "gpu" if DEVICE == "cuda" else "cpu"
 pytestmark = pytest.mark.skipif(
     DEVICE == "cuda" and not torch.cuda.is_available(),
     reason="no CUDA device (scripts/gpu_check.sh runs these where one is lent)",
@@ -35,15 +34,15 @@ def _through_a_file(state: dict) -> dict:
 def test_an_addon_run_resumes_on_the_device_from_a_state_loaded_on_the_cpu(addon):
     name = f"general+network.{addon}"
     first = make_strategy(name)
-    run_scene(first, tiny_scene(num_frames=4), min_distance_m=0.0, accelerator=ACCELERATOR)
+    run_scene(first, tiny_scene(num_frames=4), min_distance_m=0.0, device=DEVICE)
     resumed = make_strategy(name)
     resumed.load_state_dict(_through_a_file(first.state_dict()))
-    module = run_scene(
+    adaptation = run_scene(
         resumed,
         tiny_scene(seed=1, environment="other", num_frames=4),
         index=1,
         min_distance_m=0.0,
-        accelerator=ACCELERATOR,
+        device=DEVICE,
     )
-    assert module.frames_used == 4
+    assert adaptation.frames_used == 4
     assert all(torch.isfinite(p).all() for p in resumed.learners["network"].parameters())

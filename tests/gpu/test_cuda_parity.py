@@ -15,10 +15,10 @@ import pytest
 import torch
 from tests.data.test_augmentation import random_triplet
 
+from continual_slam.adaptation.fast_path import FastPathOptions
 from continual_slam.benchmarking import bench_scene, compose_benchmark_config, run_online
 from continual_slam.geometry.projection import reproject_to_grid
 from continual_slam.learning import forward_triplet
-from continual_slam.lit.fast_path import FastPathOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.losses.photometric import ssim_dissimilarity, ssim_reference
 from continual_slam.networks import DepthNet, PoseNet

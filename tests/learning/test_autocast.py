@@ -5,8 +5,8 @@ import torch
 from tests.data.test_augmentation import random_triplet
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.learning import forward_triplet
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 

@@ -5,15 +5,14 @@ from __future__ import annotations
 import copy
 import functools
 
-import lightning as L
 import torch
-from torch.utils.data import DataLoader
 
+from continual_slam.adaptation.fast_path import FastPathOptions
+from continual_slam.adaptation.frames import SceneFrames
+from continual_slam.adaptation.options import AdaptationOptions, AsynchronousOptions
+from continual_slam.adaptation.scene import SceneAdaptation
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
-from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.lit.options import AdaptationOptions, AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.registry import ADDONS, STRATEGIES
@@ -95,8 +94,6 @@ def run_scene(
     min_distance_m: float = 0.2,
     seed: int = 0,
     fast_path=True,
-    logger=False,
-    callbacks=(),
     max_consecutive_faults: int = 10,
     checkpoint_every: int = 0,
     on_checkpoint=None,
@@ -105,19 +102,23 @@ def run_scene(
     asynchronous=None,
     options: AdaptationOptions | None = None,
     depth_scorer=None,
-    accelerator: str = "cpu",
-) -> OnlineAdaptationModule:
-    """Deploy the strategy on one scene under a real Lightning Trainer; returns the module.
+    device: str = "cpu",
+    loggers=(),
+    observers=(),
+) -> SceneAdaptation:
+    """Deploy the strategy on one scene with the plain per-frame step (no Trainer: the batch
+    job's LightningModule drives the same step, tests/deploy); returns the finished adaptation.
 
     fast_path: True, False (the naive step) or FastPathOptions; asynchronous: enabled
     AsynchronousOptions or None; `options` replaces the AdaptationOptions built from the
-    arguments before it. With `resume` (a module's scene_checkpoint()) the scene continues at
-    its next frame. accelerator: Lightning's ("cpu", "gpu")."""
+    arguments before it. With `resume` (an adaptation's scene_checkpoint()) the scene continues
+    at its next frame. device: where the learners run; loggers get the per-frame scalars;
+    observers are called after every frame's step (SceneAdaptation's)."""
     if isinstance(fast_path, FastPathOptions):
         reuses = fast_path
     else:
         reuses = FastPathOptions() if fast_path else FastPathOptions.naive()
-    module = OnlineAdaptationModule(
+    adaptation = SceneAdaptation(
         strategy,
         SelfSupervisedLoss(),
         OdometryBackend() if slam is None else slam,
@@ -135,20 +136,16 @@ def run_scene(
         on_checkpoint=on_checkpoint,
         resume=resume,
         depth_scorer=depth_scorer,
+        loggers=loggers,
+        observers=observers,
     )
-    trainer = L.Trainer(
-        accelerator=accelerator,
-        devices=1,
-        max_epochs=1,
-        logger=logger,
-        callbacks=list(callbacks),
-        enable_checkpointing=False,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-    )
+    strategy.learners.to(device)
+    adaptation.start()
     first_index = 0 if resume is None else int(resume["next_frame"])
-    trainer.fit(module, DataLoader(SceneFrames(scene, first_index), batch_size=None))
-    return module
+    for frame in SceneFrames(scene, first_index):
+        adaptation.step(frame)
+    adaptation.end()
+    return adaptation
 
 
 def parameters_of(module: torch.nn.Module) -> dict[str, torch.Tensor]:

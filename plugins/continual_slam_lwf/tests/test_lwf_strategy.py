@@ -7,11 +7,13 @@ import functools
 import lightning as L
 import pytest
 import torch
+from continual_slam.adaptation.frames import SceneFrames
+from continual_slam.adaptation.options import AdaptationOptions
+from continual_slam.adaptation.scene import SceneAdaptation
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.learning import forward_triplet
-from continual_slam.lit.online import OnlineAdaptationModule, SceneFrames
-from continual_slam.lit.options import AdaptationOptions
+from continual_slam.lit.online import OnlineAdaptationModule
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.slam import OdometryBackend
@@ -37,9 +39,9 @@ def make_strategy(seed: int = 0, distillation_weight: float = 1.0) -> LwfStrateg
     )
 
 
-def run_scene(strategy, scene, index: int = 0, seed: int = 0) -> OnlineAdaptationModule:
+def run_scene(strategy, scene, index: int = 0, seed: int = 0) -> SceneAdaptation:
     """Deploy the strategy on one scene under a real Lightning Trainer (2 update cycles)."""
-    module = OnlineAdaptationModule(
+    adaptation = SceneAdaptation(
         strategy,
         SelfSupervisedLoss(),
         OdometryBackend(),
@@ -55,8 +57,8 @@ def run_scene(strategy, scene, index: int = 0, seed: int = 0) -> OnlineAdaptatio
         enable_progress_bar=False,
         enable_model_summary=False,
     )
-    trainer.fit(module, DataLoader(SceneFrames(scene), batch_size=None))
-    return module
+    trainer.fit(OnlineAdaptationModule(adaptation), DataLoader(SceneFrames(scene), batch_size=None))
+    return adaptation
 
 
 def parameters_of(module: torch.nn.Module) -> dict[str, torch.Tensor]:

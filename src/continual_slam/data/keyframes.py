@@ -10,7 +10,7 @@ def keyframe_indices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the used frames and the distance driven into each, from (N,) times and speeds.
 
-    The same rule as `continual_slam.lit.frame_gate.MinDistanceGate`: the first frame is used
+    The same rule as `continual_slam.adaptation.frame_gate.MinDistanceGate`: the first frame is used
     (distance 0); a later frame once the distance driven since the last used one (mean absolute
     speed times elapsed time per interval, summed over skipped frames) reaches min_distance_m.
     Returns (indices (M,) int64, distances_m (M,) float64).

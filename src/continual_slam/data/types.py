@@ -28,6 +28,17 @@ class Frame:
         """Plain values (tensors, numbers) for checkpoints loadable with weights_only=True."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    def to(self, device: torch.device | str) -> Frame:
+        """The frame with its tensors on `device` (itself where they are there already)."""
+        if self.image.device == torch.device(device):
+            return self
+        moved = {
+            name: value.to(device)
+            for name in ("image", "K", "valid_mask")
+            if (value := getattr(self, name)) is not None
+        }
+        return replace(self, **moved)
+
     @classmethod
     def from_dict(cls, values: dict) -> Frame:
         missing = {f.name for f in fields(cls)} - set(values)

@@ -20,7 +20,12 @@ import lightning as L
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
-from continual_slam.deploy.build import build_loggers, build_networks, build_trainer
+from continual_slam.deploy.build import (
+    build_loggers,
+    build_networks,
+    build_trainer,
+    trainer_device,
+)
 from continual_slam.deploy.config_schema import adaptation_options
 from continual_slam.deploy.depth_evaluation import DepthEvaluation
 from continual_slam.deploy.fingerprint import config_fingerprint
@@ -184,6 +189,7 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
         seed=int(cfg.seed),
         loggers=loggers,
         trainer=make_trainer,
+        device=trainer_device(cfg.trainer),
         start_step=start_step,
         overlay_video=bool(cfg.outputs.video),
         figures=bool(cfg.outputs.figures),

@@ -6,6 +6,7 @@ import logging
 from pathlib import Path
 
 import lightning as L
+import torch
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
@@ -61,6 +62,24 @@ def build_loggers(logger_cfg: DictConfig | None) -> list[Logger]:
     if not logger_cfg:
         return []
     return [instantiate(entry) for entry in logger_cfg.values() if entry is not None]
+
+
+#: `trainer.accelerator` -> the torch device a live session (which runs no Trainer) uses
+_ACCELERATOR_DEVICES = {"cpu": "cpu", "gpu": "cuda", "cuda": "cuda", "mps": "mps"}
+
+
+def trainer_device(trainer_cfg: DictConfig) -> str:
+    """The torch device of `conf/trainer`'s accelerator ("auto": cuda where available, else
+    cpu), for what runs its networks without a Trainer."""
+    accelerator = str(trainer_cfg.get("accelerator", "cpu"))
+    if accelerator == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if accelerator not in _ACCELERATOR_DEVICES:
+        raise ConfigError(
+            f"trainer.accelerator={accelerator!r}: a live session runs on one of "
+            f"{', '.join(sorted(_ACCELERATOR_DEVICES))} or auto"
+        )
+    return _ACCELERATOR_DEVICES[accelerator]
 
 
 def build_trainer(

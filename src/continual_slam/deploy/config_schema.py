@@ -1,9 +1,9 @@
 """The typed config nodes: their schemas registered with Hydra, and read back as objects.
 
-`register_configs()` stores `AdaptationOptions` (`continual_slam.lit.options`, where each default
-is defined) in Hydra's ConfigStore as `adaptation/base`; conf/train.yaml composes it, so every
-option is settable from the command line (`python train.py adaptation.update_cycles=3`) and a
-wrong type fails there, naming the key. `hydra_plugins.continual_slam_configs` calls it when
+`register_configs()` stores `AdaptationOptions` (`continual_slam.adaptation.options`, where each
+default is defined) in Hydra's ConfigStore as `adaptation/base`; conf/train.yaml composes it, so
+every option is settable from the command line (`python train.py adaptation.update_cycles=3`)
+and a wrong type fails there, naming the key. `hydra_plugins.continual_slam_configs` calls it when
 Hydra scans its plugins, so every composition (train.py, the compose API) finds the schema.
 """
 
@@ -13,8 +13,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.errors import ConfigError
-from continual_slam.lit.options import AdaptationOptions
 
 
 def register_configs() -> None:

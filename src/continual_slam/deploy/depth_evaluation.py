@@ -18,13 +18,13 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from continual_slam.adaptation.scene import DepthScorer
 from continual_slam.evaluation.depth_forgetting import (
     backward_transfer,
     forward_transfer,
     plot_depth_forgetting,
 )
 from continual_slam.evaluation.depth_metrics import DepthScore, score_depth, summarise_depth_scores
-from continual_slam.lit.online import DepthScorer
 from continual_slam.strategies import ContinualStrategy
 
 #: the errors of the accuracy matrix (summarise_depth_scores' keys without "depth_"), each with

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from lightning.pytorch.loggers import Logger, WandbLogger
 
+from continual_slam.adaptation.scene import SceneAdaptation
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.deploy.depth_evaluation import DepthForgetting
 from continual_slam.evaluation.depth_metrics import summarise_depth_scores
@@ -32,7 +33,6 @@ from continual_slam.evaluation.plots import plot_trajectory_top_down
 from continual_slam.evaluation.run_summary import format_summary_table, plot_run_summary
 from continual_slam.evaluation.trajectory_io import format_kitti_poses
 from continual_slam.evaluation.trajectory_metrics import scene_trajectory_metrics
-from continual_slam.lit.online import OnlineAdaptationModule
 from continual_slam.provenance import git_revision
 from continual_slam.slam import SceneGroundTruth
 
@@ -81,17 +81,17 @@ class RunWriter:
         return {"scene": folder_name, **json.loads(path.read_text())}
 
     def write_scene(
-        self, folder_name: str, module: OnlineAdaptationModule, scene, wall_s: float, step: int
+        self, folder_name: str, adaptation: SceneAdaptation, scene, wall_s: float, step: int
     ) -> dict:
         """All of one finished scene's files and logged values; returns its metrics."""
         folder = self.output_dir / "scenes" / folder_name
-        metrics = write_scene_outputs(folder, module, scene, wall_s, self.figures)
+        metrics = write_scene_outputs(folder, adaptation, scene, wall_s, self.figures)
         for logger in self.loggers:
             logger.log_metrics(
                 {f"scene/{k}": v for k, v in metrics.items() if isinstance(v, int | float)},
                 step=step,
             )
-        columns, rows = write_frame_diagnostics(folder, module, scene, self.figures)
+        columns, rows = write_frame_diagnostics(folder, adaptation, scene, self.figures)
         log_frame_diagnostics(self.loggers, folder, columns, rows, step, self.figures)
         write_overlay_video(folder)  # when the scene recorded its frames
         self.summary.append({"scene": folder_name, **metrics})
@@ -133,38 +133,40 @@ class RunWriter:
 
 
 def write_scene_outputs(
-    folder: Path, module: OnlineAdaptationModule, scene, wall_s: float, figure: bool = True
+    folder: Path, adaptation: SceneAdaptation, scene, wall_s: float, figure: bool = True
 ) -> dict:
     """Trajectory, frame indices, metrics.json and (with `figure`) trajectory.png of one
     finished scene."""
     folder.mkdir(parents=True, exist_ok=True)
-    frame_indices, pred_T_world_cam = module.slam.trajectory()
+    frame_indices, pred_T_world_cam = adaptation.slam.trajectory()
     atomic_write_bytes(folder / "trajectory.txt", format_kitti_poses(pred_T_world_cam).encode())
     atomic_write_bytes(
         folder / "frame_indices.txt", "".join(f"{i}\n" for i in frame_indices).encode()
     )
     metrics: dict = {
-        "environment": module.scene.environment,
-        "frames_total": module.frames_total,
-        "frames_used": module.frames_used,
-        "frames_skipped": module.frames_skipped,
-        "frames_unreadable": len(module.unreadable_frames),
+        "environment": adaptation.scene.environment,
+        "frames_total": adaptation.frames_total,
+        "frames_used": adaptation.frames_used,
+        "frames_skipped": adaptation.frames_skipped,
+        "frames_unreadable": len(adaptation.unreadable_frames),
         "speed_source": getattr(scene, "speed_source_description", None),
-        "unreadable_frame_indices": module.unreadable_frames,
-        "nonfinite_updates": module.nonfinite_updates,
-        **module.input_guard.counts,
-        "seconds_per_frame": module.seconds_adapting / max(module.frames_used, 1),
-        "update_steps_mean": mean_update_steps(module.frame_records),
-        **addon_count_totals(module.frame_records),
-        **summarise_depth_scores([r.depth_score for r in module.frame_records if r.depth_score]),
+        "unreadable_frame_indices": adaptation.unreadable_frames,
+        "nonfinite_updates": adaptation.nonfinite_updates,
+        **adaptation.input_guard.counts,
+        "seconds_per_frame": adaptation.seconds_adapting / max(adaptation.frames_used, 1),
+        "update_steps_mean": mean_update_steps(adaptation.frame_records),
+        **addon_count_totals(adaptation.frame_records),
+        **summarise_depth_scores(
+            [r.depth_score for r in adaptation.frame_records if r.depth_score]
+        ),
         "wall_seconds": wall_s,
-        **module.async_summary(),
-        **module.slam.summary(),
+        **adaptation.async_summary(),
+        **adaptation.slam.summary(),
     }
     started = time.perf_counter()
-    metrics.update(module.slam.write_outputs(folder, scene_ground_truth(scene), figure))
+    metrics.update(adaptation.slam.write_outputs(folder, scene_ground_truth(scene), figure))
     # the backend's share of the scene: per frame (inside seconds_per_frame) and at its end
-    metrics["slam_seconds_per_frame"] = module.seconds_in_slam / max(module.frames_used, 1)
+    metrics["slam_seconds_per_frame"] = adaptation.seconds_in_slam / max(adaptation.frames_used, 1)
     metrics["slam_outputs_seconds"] = time.perf_counter() - started
     gt_all = getattr(scene, "ground_truth_T_world_cam", None)
     gt = None
@@ -173,7 +175,7 @@ def write_scene_outputs(
         times = getattr(scene, "times_s", None)
         times = None if times is None else np.asarray(times)[frame_indices]
         metrics.update(scene_trajectory_metrics(gt, pred_T_world_cam, times))
-        _, odometry_T_world_cam = module.slam.odometry_trajectory()
+        _, odometry_T_world_cam = adaptation.slam.odometry_trajectory()
         metrics["ate_m_odometry"] = scene_trajectory_metrics(gt, odometry_T_world_cam, times)[
             "ate_m"
         ]
@@ -204,15 +206,15 @@ def scene_ground_truth(scene) -> SceneGroundTruth:
 
 
 def write_frame_diagnostics(
-    folder: Path, module: OnlineAdaptationModule, scene, figure: bool = True
+    folder: Path, adaptation: SceneAdaptation, scene, figure: bool = True
 ) -> tuple[list[str], list[list]]:
     """frames.csv and (with `figure`) diagnostics.png of one finished scene (ground-truth steps
     where the scene has ground truth); returns the CSV's columns and rows."""
-    records = module.frame_records
+    records = adaptation.frame_records
     gt_T_world_cam = getattr(scene, "ground_truth_T_world_cam", None)
     if gt_T_world_cam is not None:
         records = with_ground_truth_steps(records, gt_T_world_cam)
-    learners = [learner.name for learner in module.strategy.updating_learners()]
+    learners = [learner.name for learner in adaptation.strategy.updating_learners()]
     write_frames_csv(folder / "frames.csv", records, learners)
     if figure:
         plot_frame_diagnostics(folder / "diagnostics.png", records, learners, folder.name)

@@ -7,14 +7,13 @@
     slam.end_scene()          # the scene's folder and the state theta_i, as train.py writes them
     slam.close()
 
-The session runs the batch job's own per-scene code (`scene_module` and `fit_scene`: the
-OnlineAdaptationModule under a Lightning Trainer) in a greenlet on the caller's thread: `step()`
-switches into the Trainer's loop with its frame and the loop switches back when it asks for the
-next one. No second thread runs torch: a second OpenMP thread pool, even an idle one, makes
-libgomp throttle the spinning of the working pool's threads once the process has more of them
-than CPUs, and each step slows by 10-50 % (scripts/benchmark_session.py measures the session
-against the batch job). The session writes through the same `RunWriter` and state files as
-`run_stream`; so a scene fed frame by frame gives `train.py`'s trajectory bit for bit
+`step()` calls the batch job's own per-frame step (`continual_slam.adaptation.scene`, which the
+batch job drives from a LightningModule) directly on the caller's thread: no Trainer, no second
+thread (in the asynchronous mode the step's own worker runs the updates), and its cost does not
+grow with the scene. A session therefore runs no Lightning callbacks or precision plugin: its
+device is the deployment's `device` (`trainer.accelerator` of a config) and mixed precision is
+`adaptation.autocast`. The session writes through the same `RunWriter`, scene end and state files
+as `run_stream`; so a scene fed frame by frame gives `train.py`'s trajectory bit for bit
 (tests/deploy/test_session.py), and a session continues the state of a batch run (`init_state`,
 or the same run folder) and back.
 """
@@ -22,14 +21,15 @@ or the same run folder) and back.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import greenlet
 import numpy as np
 import torch
-from torch.utils.data import IterableDataset
 
+from continual_slam.adaptation.frames import UnreadableFrame
+from continual_slam.adaptation.options import AdaptationOptions
+from continual_slam.adaptation.scene import SceneAdaptation
 from continual_slam.data.resize import ImageFit
 from continual_slam.data.types import Frame
 from continual_slam.deploy.outputs import RunWriter
@@ -37,18 +37,14 @@ from continual_slam.deploy.stream import (
     Deployment,
     SceneEnd,
     apply_memory_options,
-    cpu_trainer,
     finish_scene,
-    fit_scene,
-    overlay_callbacks,
+    overlay_observers,
     remove_interrupted_writes,
     restore_run_state,
+    scene_adaptation,
     scene_folder_name,
-    scene_module,
 )
 from continual_slam.errors import ConfigError
-from continual_slam.lit.online import OnlineAdaptationModule, UnreadableFrame
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.run_fingerprint import (
     RunFingerprint,
     check_fingerprint,
@@ -56,9 +52,6 @@ from continual_slam.run_fingerprint import (
 )
 from continual_slam.run_lock import acquire_run_folder, release_run_folder
 from continual_slam.strategies import SceneInfo
-
-_END_OF_SCENE = object()
-_NEXT_FRAME = object()  # what the scene's loop sends to step() when it wants the next frame
 
 
 @dataclass
@@ -145,37 +138,6 @@ class LiveScene:
         )
 
 
-def _switch(target: greenlet.greenlet, *value):
-    """Switch to `target` with `value` (none: start it) and return what is sent back; torch's
-    thread-local grad mode, which the caller and the Trainer's loop share on one thread, is kept
-    on each side."""
-    grad_enabled = torch.is_grad_enabled()
-    try:
-        return target.switch(*value)
-    finally:
-        torch.set_grad_enabled(grad_enabled)
-
-
-class _HandedOverFrames(IterableDataset):
-    """The frames `step()` hands over, in order, until the scene ends.
-
-    Asking for the next frame switches from the Trainer's loop (the scene's greenlet) back to
-    `step()`, which has then had its frame fully processed. It has a length (an upper bound,
-    `max_frames`) so that Lightning does not fetch a frame ahead of the one it processes (it
-    prefetches only from iterables of unknown length)."""
-
-    def __init__(self, max_frames: int, caller: greenlet.greenlet) -> None:
-        self.max_frames = max_frames
-        self.caller = caller
-
-    def __iter__(self):
-        while (item := _switch(self.caller, _NEXT_FRAME)) is not _END_OF_SCENE:
-            yield item
-
-    def __len__(self) -> int:
-        return self.max_frames
-
-
 def refuse_in_scene_checkpoints(options: AdaptationOptions) -> None:
     """A session takes no in-scene checkpoints: it cannot replay a scene's frames after a
     restart (its state is saved at every end_scene)."""
@@ -234,12 +196,10 @@ class ContinualSLAM:
             resuming,
         )
         self._scene: LiveScene | None = None
-        self._frames: _HandedOverFrames | None = None
-        self._module: OnlineAdaptationModule | None = None
-        self._loop: greenlet.greenlet | None = None
-        self._wall_s = 0.0
+        self._adaptation: SceneAdaptation | None = None
+        self._scene_started = 0.0  # time.perf_counter() at start_scene
         self._frame_count = 0
-        self._loops = 0
+        self._max_frames = 0
         self._closed = False
 
     @classmethod
@@ -315,61 +275,60 @@ class ContinualSLAM:
         info = SceneInfo(
             name=self._scene.scene_name, environment=self._scene.environment, index=index
         )
-        self._module = scene_module(self.deployment, info, logger_step=self.progress.logger_step)
-        self._frames = _HandedOverFrames(max_frames, caller=greenlet.getcurrent())
-        self._frame_count = 0
-        self._loops = 0
-        callbacks = overlay_callbacks(  # the overlay frame is written before step() returns
+        self.deployment.strategy.learners.to(self.deployment.device)
+        adaptation = scene_adaptation(
             self.deployment,
-            self.output_dir / "scenes" / scene_folder_name(index, self._scene),
-            self._scene,
+            info,
+            logger_step=self.progress.logger_step,
+            observers=overlay_observers(  # the overlay frame is written before step() returns
+                self.deployment,
+                self.output_dir / "scenes" / scene_folder_name(index, self._scene),
+                self._scene,
+            ),
         )
-        make = self.deployment.trainer or cpu_trainer(
-            self.output_dir, self.deployment.loggers, progress_bar=False
-        )
-
-        deployment = replace(self.deployment, trainer=make)
-        module, frames, label = self._module, self._frames, scene_folder_name(index, self._scene)
-
-        def run() -> float:
-            return fit_scene(deployment, module, frames, label, num_workers=0, callbacks=callbacks)
-
-        self._loop = greenlet.greenlet(run)
-        self._resume(expect_end=False)  # the Trainer's set-up, up to the first frame
+        self._scene_started = time.perf_counter()
+        self._frame_count = 0
+        self._max_frames = int(max_frames)
+        try:
+            adaptation.start()
+        except BaseException:
+            self._forget_scene()
+            raise
+        self._adaptation = adaptation
 
     def step(
         self, image: np.ndarray, timestamp_s: float, speed_mps: float | None = None
     ) -> StepResult:
         """Process one (H, W, 3) uint8 RGB image taken at `timestamp_s` (s) while the robot moved
-        at `speed_mps` (None: no reading; the last valid one is used, and counted)."""
+        at `speed_mps` (None: no reading; the last valid one is used, and counted). An error of
+        the step ends the scene (the state of the last finished scene stays)."""
         self._check_open()
         if self._scene is None:
             raise RuntimeError("no scene is running: start_scene() first")
+        if self._frame_count >= self._max_frames:
+            raise RuntimeError(
+                f"scene {self._scene.scene_name!r} has taken its max_frames={self._max_frames} "
+                "frames: end_scene()"
+            )
         started = time.perf_counter()
         frame = self._scene.frame(self._frame_count, image, timestamp_s, speed_mps)
         self._frame_count += 1
-        self._resume(frame, expect_end=False)
-        module = self._module
-        record = module.frame_records[-1]
-        T_world_cam = T_prev_cur = None
-        if record.used:
-            T_world_cam = module.slam.trajectory()[1][-1]
-            _, odometry = module.slam.odometry_trajectory()
-            if len(odometry) > 1:
-                T_prev_cur = np.linalg.inv(odometry[-2]) @ odometry[-1]
-        loops = int(module.slam.summary().get("loops_accepted", 0))
-        loop_closed, self._loops = loops > self._loops, loops
-        depth_frame_index, depth = module.last_depth or (None, None)
+        try:
+            outcome = self._adaptation.step(frame)
+        except BaseException:
+            self._forget_scene()
+            raise
+        depth_frame_index, depth = outcome.depth or (None, None)
         return StepResult(
-            frame_index=frame.index,
-            used=record.used,
-            skip_reason=record.skip_reason,
-            adapted=bool(record.losses),
-            T_world_cam=T_world_cam,
-            T_prev_cur=T_prev_cur,
+            frame_index=outcome.frame_index,
+            used=outcome.used,
+            skip_reason=outcome.skip_reason,
+            adapted=outcome.adapted,
+            T_world_cam=None if outcome.T_world_cam is None else outcome.T_world_cam.copy(),
+            T_prev_cur=None if outcome.T_prev_cur is None else outcome.T_prev_cur.copy(),
             depth_m=None if depth is None else depth.numpy().copy(),  # the caller's own
             depth_frame_index=depth_frame_index,
-            loop_closed=loop_closed,
+            loop_closed=outcome.loop_closed,
             seconds=time.perf_counter() - started,
         )
 
@@ -379,18 +338,22 @@ class ContinualSLAM:
         self._check_open()
         if self._scene is None:
             raise RuntimeError("no scene is running")
-        self._wall_s = self._resume(_END_OF_SCENE, expect_end=True)
-        module, scene = self._module, self._scene
+        adaptation, scene = self._adaptation, self._scene
         self._forget_scene()
+        adaptation.end()
+        wall_s = time.perf_counter() - self._scene_started
         folder_name = scene_folder_name(len(self.progress.completed_scenes), scene)
         end = SceneEnd(
             self.writer,
             self.state_dir,
             self.progress,
-            write_summary=lambda: self.writer.write_summary(None, self._wall_s),
+            write_summary=lambda: self.writer.write_summary(None, wall_s),
             record_fingerprint=self._record_fingerprint_once,
         )
-        return finish_scene(self.deployment, end, folder_name, module, scene, self._wall_s)
+        metrics = finish_scene(self.deployment, end, folder_name, adaptation, scene, wall_s)
+        for logger in self.deployment.loggers:  # what a Trainer does at the end of its fit
+            logger.save()
+        return metrics
 
     def _record_fingerprint_once(self) -> None:
         """With the session's first state: the settings, where new."""
@@ -408,6 +371,8 @@ class ContinualSLAM:
             if self._scene is not None:
                 self.end_scene()
             self.writer.finish()
+            for logger in self.deployment.loggers:
+                logger.finalize("success")
         finally:
             self._closed = True
             release_run_folder(self.output_dir)
@@ -419,23 +384,5 @@ class ContinualSLAM:
                 "continue its run"
             )
 
-    def _resume(self, *value, expect_end: bool):
-        """Hand `value` to the scene's loop (none: start it) and run it until it wants the next
-        frame (or, with `expect_end`, until it ends: its wall seconds are returned). Its error is
-        raised here, and the scene is then over (the state of the last finished scene stays)."""
-        try:
-            answer = _switch(self._loop, *value)
-        except BaseException:
-            self._forget_scene()
-            raise
-        if self._loop.dead != expect_end:
-            self._forget_scene()
-            raise RuntimeError(
-                "the scene's loop ended before its end_scene()"
-                if not expect_end
-                else "the scene's loop asked for a frame after its end"
-            )
-        return answer
-
     def _forget_scene(self) -> None:
-        self._scene = self._frames = self._module = self._loop = None
+        self._scene = self._adaptation = None

@@ -3,7 +3,8 @@
     deployment = Deployment(strategy, SelfSupervisedLoss(automask=False), OdometryBackend())
     summary_path = run_stream(deployment, [scene_a, scene_b], Path("runs/mine"))
 
-Per scene: an `OnlineAdaptationModule` under a Lightning Trainer adapts on every incoming frame,
+Per scene: a `SceneAdaptation` (the plain per-frame step) driven by an `OnlineAdaptationModule`
+under a Lightning Trainer adapts on every incoming frame,
 the `RunWriter` writes the scene's folder, then the state theta_i goes to `state/` (resumable:
 a run folder that already holds state continues with the next unfinished scene, inside it from
 `state/scene_checkpoint.pt` when `options.checkpoint_every_frames` > 0). `python train.py` builds
@@ -24,6 +25,10 @@ from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.loggers import Logger
 from torch.utils.data import DataLoader, IterableDataset
 
+from continual_slam.adaptation.fast_path import FastPathOptions
+from continual_slam.adaptation.frames import SceneFrames
+from continual_slam.adaptation.options import AdaptationOptions
+from continual_slam.adaptation.scene import DepthScorer, FrameObserver, SceneAdaptation
 from continual_slam.allocator import fix_mmap_threshold, release_free_heap
 from continual_slam.atomic_io import remove_stale_temporaries
 from continual_slam.deploy.console import SceneProgressBar
@@ -35,9 +40,7 @@ from continual_slam.deploy.depth_evaluation import (
 )
 from continual_slam.deploy.outputs import RunWriter
 from continual_slam.deploy.overlay_recorder import OverlayRecorder
-from continual_slam.lit.fast_path import FastPathOptions
-from continual_slam.lit.online import DepthScorer, OnlineAdaptationModule, SceneFrames
-from continual_slam.lit.options import AdaptationOptions
+from continual_slam.lit.online import OnlineAdaptationModule
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.run_fingerprint import (
     FingerprintUpdate,
@@ -78,6 +81,7 @@ class Deployment:
     - `seed`: scene i's module draws its noise from seed + i.
     - `loggers`: Lightning loggers (W&B, CSV).
     - `trainer`: a TrainerFactory (None: one CPU process, `cpu_trainer`).
+    - `device`: where a live session, which runs no Trainer, puts the learners (torch's name).
     - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
     - `overlay_video`: write each scene's overlay.mp4 (input, depth, path so far;
       `continual_slam.evaluation.overlay`).
@@ -94,6 +98,7 @@ class Deployment:
     seed: int = 0
     loggers: list[Logger] = field(default_factory=list)
     trainer: TrainerFactory | None = None
+    device: str = "cpu"
     start_step: int = 0
     overlay_video: bool = False
     figures: bool = True
@@ -124,7 +129,7 @@ def cpu_trainer(
     return make
 
 
-def overlay_callbacks(deployment: Deployment, scene_folder: Path, scene) -> list[Callback]:
+def overlay_observers(deployment: Deployment, scene_folder: Path, scene) -> list[FrameObserver]:
     """The OverlayRecorder of a scene when the deployment writes overlay videos, else none."""
     if not deployment.overlay_video:
         return []
@@ -273,16 +278,16 @@ def _run_stream(
                 )
             resume, checkpoint = checkpoint.module_state, None
 
-        def save_checkpoint(module: OnlineAdaptationModule, folder_name=folder_name) -> None:
+        def save_checkpoint(adaptation: SceneAdaptation, folder_name=folder_name) -> None:
             record_fingerprint_once()
             save_scene_checkpoint(
                 state_dir,
                 SceneCheckpoint(
-                    strategy.state_dict(), progress, folder_name, module.scene_checkpoint()
+                    strategy.state_dict(), progress, folder_name, adaptation.scene_checkpoint()
                 ),
             )
 
-        module, wall_s = adapt_scene(
+        adaptation, wall_s = adapt_scene(
             deployment,
             scene,
             index,
@@ -290,7 +295,7 @@ def _run_stream(
             logger_step=progress.logger_step,
             resume=resume,
             on_checkpoint=save_checkpoint if options.checkpoint_every_frames else None,
-            callbacks=overlay_callbacks(deployment, output_dir / "scenes" / folder_name, scene),
+            observers=overlay_observers(deployment, output_dir / "scenes" / folder_name, scene),
         )
 
         def summarise(folder_name=folder_name, scene=scene) -> None:
@@ -302,7 +307,7 @@ def _run_stream(
             deployment,
             SceneEnd(writer, state_dir, progress, summarise, record_fingerprint_once),
             folder_name,
-            module,
+            adaptation,
             scene,
             wall_s,
         )
@@ -329,15 +334,20 @@ class SceneEnd:
 
 
 def finish_scene(
-    deployment: Deployment, end: SceneEnd, folder_name: str, module, scene, wall_s: float
+    deployment: Deployment,
+    end: SceneEnd,
+    folder_name: str,
+    adaptation: SceneAdaptation,
+    scene,
+    wall_s: float,
 ) -> dict:
     """The end of a scene, the same for `run_stream` and the live session: its folder, the
     summary, then the state theta_i (the summary first: a kill in between runs the scene again,
     RunWriter), the in-scene checkpoint removed, the buffer's dropped samples purged and, with
     `release_heap_after_scene`, the free heap given back. Returns the scene's metrics."""
     strategy, progress = deployment.strategy, end.progress
-    step = progress.logger_step + module.frames_total
-    metrics = end.writer.write_scene(folder_name, module, scene, wall_s, step)
+    step = progress.logger_step + adaptation.frames_total
+    metrics = end.writer.write_scene(folder_name, adaptation, scene, wall_s, step)
     end.write_summary()
     progress.completed_scenes.append(folder_name)
     progress.logger_step = step
@@ -359,18 +369,19 @@ def adapt_scene(
     label: str | None = None,
     logger_step: int = 0,
     resume: dict | None = None,
-    on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
+    on_checkpoint: Callable[[SceneAdaptation], None] | None = None,
     fast_path: FastPathOptions | None = None,
     callbacks: list[Callback] | None = None,
-) -> tuple[OnlineAdaptationModule, float]:
+    observers: Sequence[FrameObserver] = (),
+) -> tuple[SceneAdaptation, float]:
     """Adapt on one scene (the stream's `index`-th) under a Lightning Trainer, writing nothing;
-    returns the finished module (trajectory, records, counts) and the wall time of the fit.
+    returns the finished adaptation (trajectory, records, counts) and the wall time of the fit.
 
-    resume: a module's scene_checkpoint() to continue from (the strategy's state loaded);
+    resume: an adaptation's scene_checkpoint() to continue from (the strategy's state loaded);
     fast_path: single reuses instead of the options' (the benchmarks' ladder); callbacks: added
-    to the scene's Trainer."""
+    to the scene's Trainer; observers: called after every frame's step."""
     info = SceneInfo(name=str(scene.scene_name), environment=str(scene.environment), index=index)
-    module = scene_module(
+    adaptation = scene_adaptation(
         deployment,
         info,
         logger_step=logger_step,
@@ -378,27 +389,30 @@ def adapt_scene(
         on_checkpoint=on_checkpoint,
         fast_path=fast_path,
         depth_scorer=scene_depth_scorer(scene, deployment.depth),
+        observers=observers,
     )
     first_index = 0 if resume is None else int(resume["next_frame"])
     frames = SceneFrames(scene, first_index)
     label = label or scene_folder_name(index, scene)
-    wall_s = fit_scene(deployment, module, frames, label, callbacks=callbacks)
-    return module, wall_s
+    wall_s = fit_scene(deployment, adaptation, frames, label, callbacks=callbacks)
+    return adaptation, wall_s
 
 
-def scene_module(
+def scene_adaptation(
     deployment: Deployment,
     info: SceneInfo,
     *,
     logger_step: int = 0,
     resume: dict | None = None,
-    on_checkpoint: Callable[[OnlineAdaptationModule], None] | None = None,
+    on_checkpoint: Callable[[SceneAdaptation], None] | None = None,
     fast_path: FastPathOptions | None = None,
     depth_scorer: DepthScorer | None = None,
-) -> OnlineAdaptationModule:
-    """The online module of the scene `info` (its noise seeded with seed + info.index);
-    depth_scorer: scores its depth per frame (`depth_evaluation.scene_depth_scorer`)."""
-    return OnlineAdaptationModule(
+    observers: Sequence[FrameObserver] = (),
+) -> SceneAdaptation:
+    """The per-frame step of the scene `info` (its noise seeded with seed + info.index), logging
+    to the deployment's loggers; depth_scorer: scores its depth per frame
+    (`depth_evaluation.scene_depth_scorer`)."""
+    return SceneAdaptation(
         deployment.strategy,
         deployment.loss,
         deployment.slam,
@@ -410,27 +424,27 @@ def scene_module(
         resume=resume,
         fast_path=fast_path,
         depth_scorer=depth_scorer,
+        loggers=deployment.loggers,
+        observers=observers,
     )
 
 
 def fit_scene(
     deployment: Deployment,
-    module: OnlineAdaptationModule,
+    adaptation: SceneAdaptation,
     frames: IterableDataset,
     label: str,
-    num_workers: int | None = None,
     callbacks: list[Callback] | None = None,
 ) -> float:
-    """Run `module` over `frames` (an iterable of Frame, with a length) under the deployment's
-    Trainer, with `callbacks` added; returns the wall time. num_workers: DataLoader workers
-    (None: the options')."""
+    """Run `adaptation` over `frames` (an iterable of Frame, with a length) in an
+    OnlineAdaptationModule under the deployment's Trainer, with `callbacks` added; returns the
+    wall time."""
     make_trainer = deployment.trainer or cpu_trainer(None, deployment.loggers)
     trainer = make_trainer(label)
     trainer.callbacks.extend(callbacks or [])
-    workers = deployment.options.num_workers if num_workers is None else num_workers
-    loader = DataLoader(frames, batch_size=None, num_workers=workers)
+    loader = DataLoader(frames, batch_size=None, num_workers=deployment.options.num_workers)
     started = time.perf_counter()
-    trainer.fit(module, train_dataloaders=loader)
+    trainer.fit(OnlineAdaptationModule(adaptation), train_dataloaders=loader)
     return time.perf_counter() - started
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.evaluation.depth_metrics import DepthScore
 
-#: why the online loop skips an incoming frame (`continual_slam.lit.input_guard` and the
+#: why the online loop skips an incoming frame (`continual_slam.adaptation.input_guard` and the
 #: min-distance gate): undecodable image, timestamp not after the last, image of another size or
 #: with non-finite pixels, driven less than min_distance_m since the last used frame
 SKIP_REASONS = ("unreadable", "bad_timestamp", "bad_image", "min_distance")

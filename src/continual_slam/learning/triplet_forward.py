@@ -64,7 +64,7 @@ def forward_triplet(
 
     The sources are warped into the target t-1, so the loss needs T_source_target:
     T_{t-2 <- t-1} is the inverse of PoseNet(t-2, t-1) and T_{t <- t-1} is PoseNet(t-1, t).
-    `features` supplies precomputed parts (see `continual_slam.lit.fast_path`); the result is
+    `features` supplies precomputed parts (see `continual_slam.adaptation.fast_path`); the result is
     the same as without them. `network_input`: the images the networks see when they differ
     from the ones the loss compares (training augmentation's colour jitter,
     `continual_slam.data.augmentation`); its geometry (size, K) must be the triplet's.

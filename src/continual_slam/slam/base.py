@@ -38,7 +38,8 @@ class SlamBackend(ABC):
        the odometry learner's networks (reset may forget them; backends that need none ignore
        the call);
     2. ``add_frame(frame, T_prev_cur)`` per used frame;
-    3. ``trajectory()`` (optimised) and ``odometry_trajectory()`` (chained odometry) at any time;
+    3. ``trajectory()`` (optimised) and ``odometry_trajectory()`` (chained odometry) at any time,
+       ``latest_pose()`` and ``loops_accepted()`` after every frame;
     4. at scene end ``summary()`` (counts for metrics.json) and ``write_outputs(folder,
        ground_truth)`` (backend-specific files in the scene's output folder, returns metrics
        for metrics.json).
@@ -69,6 +70,16 @@ class SlamBackend(ABC):
     def odometry_trajectory(self) -> tuple[np.ndarray, np.ndarray]:
         """Like trajectory(), but the odometry chained without loop closure."""
         return self.trajectory()
+
+    def latest_pose(self) -> np.ndarray | None:
+        """(4, 4) T_world_cam of the last used frame as estimated now, None before the first;
+        what a live caller asks after every frame (backends override it to stay O(1))."""
+        _, T_world_cam = self.trajectory()
+        return T_world_cam[-1] if len(T_world_cam) else None
+
+    def loops_accepted(self) -> int:
+        """Loop closures accepted so far in the scene (none for a backend without them)."""
+        return 0
 
     @abstractmethod
     def state_dict(self) -> dict:

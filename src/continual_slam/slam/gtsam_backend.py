@@ -355,6 +355,12 @@ class GtsamBackend(SlamBackend):
         poses = np.stack(self._odometry) if self._odometry else np.zeros((0, 4, 4))
         return np.asarray(self._indices, np.int64), poses
 
+    def latest_pose(self) -> np.ndarray | None:
+        return self.graph.latest_pose()
+
+    def loops_accepted(self) -> int:
+        return self.graph.num_loops
+
     def summary(self) -> dict:
         rejected = Counter(record.reason for record in self.loops if not record.accepted)
         accepted = sum(record.accepted for record in self.loops)

@@ -37,6 +37,9 @@ class OdometryBackend(SlamBackend):
             return np.zeros(0, np.int64), np.zeros((0, 4, 4))
         return np.asarray(self._indices, np.int64), np.stack(self._poses)
 
+    def latest_pose(self) -> np.ndarray | None:
+        return self._poses[-1] if self._poses else None
+
     def state_dict(self) -> dict:
         """Frame indices and the chained poses T_world_cam (N, 4, 4) float64."""
         _, poses = self.trajectory()

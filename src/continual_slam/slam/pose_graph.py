@@ -226,6 +226,10 @@ class PoseGraph:
             return np.zeros((0, 4, 4))
         return np.stack(self._poses)
 
+    def latest_pose(self) -> np.ndarray | None:
+        """(4, 4) current T_world_cam estimate of the last node, None in an empty graph."""
+        return self._poses[-1] if self._poses else None
+
     def state_dict(self) -> dict:
         """The settings, the operations so far ((name, *arguments), transforms as (4, 4) float64
         tensors) and the estimate (N, 4, 4) float64 they led to."""

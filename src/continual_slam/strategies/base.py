@@ -1,6 +1,6 @@
 """ContinualStrategy: what each online step updates, and what survives from scene to scene.
 
-The online module (`continual_slam.lit.online.OnlineAdaptationModule`) owns the loop; a strategy
+The per-frame step (`continual_slam.adaptation.scene.SceneAdaptation`) owns the loop; a strategy
 answers narrow questions through hooks and never reaches into the loop. The hooks run in this
 fixed order:
 

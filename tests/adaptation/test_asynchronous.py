@@ -8,9 +8,9 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
-from continual_slam.lit.asynchronous import PoseSnapshot, UpdateWorker
-from continual_slam.lit.online import NumericalFaultError
-from continual_slam.lit.options import AsynchronousOptions
+from continual_slam.adaptation.asynchronous import PoseSnapshot, UpdateWorker
+from continual_slam.adaptation.options import AsynchronousOptions
+from continual_slam.adaptation.scene import NumericalFaultError
 from continual_slam.networks import PoseNet
 
 

@@ -5,8 +5,8 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 
-from continual_slam.lit.adaptive_cycles import CycleStopRule
-from continual_slam.lit.options import AdaptationOptions, AdaptiveCyclesOptions
+from continual_slam.adaptation.adaptive_cycles import CycleStopRule
+from continual_slam.adaptation.options import AdaptationOptions, AdaptiveCyclesOptions
 
 
 def test_the_rule_stops_when_the_relative_decrease_falls_below_the_threshold():

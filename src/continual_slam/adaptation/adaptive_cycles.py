@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from continual_slam.lit.options import AdaptiveCyclesOptions
+from continual_slam.adaptation.options import AdaptiveCyclesOptions
 
 
 @dataclass(frozen=True)

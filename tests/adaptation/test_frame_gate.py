@@ -1,7 +1,7 @@
 import pytest
 
+from continual_slam.adaptation.frame_gate import MinDistanceGate
 from continual_slam.data.types import Frame
-from continual_slam.lit.frame_gate import MinDistanceGate
 
 
 def _frames(speeds_mps, dt_s=0.1):

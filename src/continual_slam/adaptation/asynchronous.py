@@ -4,7 +4,7 @@ In the synchronous step a frame's pose waits for its update cycles (seconds on a
 asynchronous mode the online module answers every frame at once with the odometry learner's
 PoseNet as it stands (a :class:`PoseSnapshot`, refreshed after each finished frame of updates),
 and hands the frame's triplet to an :class:`UpdateWorker` thread that runs the update cycles
-behind the camera (the options: `continual_slam.lit.options.AsynchronousOptions`):
+behind the camera (the options: `continual_slam.adaptation.options.AsynchronousOptions`):
 
 - the worker holds one running and at most one pending triplet; a newer triplet replaces the
   pending one, which is then never adapted on (counted as not adapted; the camera does not wait);

@@ -5,8 +5,8 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, parameters_of, run_scene, tiny_scene
 
-from continual_slam.lit.online import NumericalFaultError
-from continual_slam.lit.options import AdaptationOptions
+from continual_slam.adaptation.options import AdaptationOptions
+from continual_slam.adaptation.scene import NumericalFaultError
 
 
 def _nan_loss(learner) -> torch.Tensor:

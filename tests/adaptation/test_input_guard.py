@@ -6,8 +6,8 @@ import pytest
 import torch
 from tests.testing.engine import make_strategy, run_scene, tiny_scene
 
+from continual_slam.adaptation.input_guard import InputGuard
 from continual_slam.data.types import Frame
-from continual_slam.lit.input_guard import InputGuard
 
 
 def _frame(index, timestamp_s, speed_mps=5.0, size=(8, 12)) -> Frame:

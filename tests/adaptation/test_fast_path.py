@@ -1,16 +1,17 @@
-"""The fast online step (`continual_slam.lit.fast_path`) gives the naive step's results."""
+"""The fast online step (`continual_slam.adaptation.fast_path`) gives the naive step's results."""
 
 from __future__ import annotations
 
 import functools
 
-import lightning as L
 import numpy as np
 import pytest
 import torch
 from tests.testing.configs import CONF_DIR
 from tests.testing.engine import run_scene, seeded_networks
 
+from continual_slam.adaptation.fast_path import FastPathOptions, FrozenFeatureCache
+from continual_slam.adaptation.options import AsynchronousOptions
 from continual_slam.benchmarking import (
     MemoryLogger,
     benchmark,
@@ -21,8 +22,6 @@ from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.learning import clone_networks
-from continual_slam.lit.fast_path import FastPathOptions, FrozenFeatureCache
-from continual_slam.lit.options import AsynchronousOptions
 from continual_slam.losses import SelfSupervisedLoss
 from continual_slam.networks import ResNetEncoder
 from continual_slam.registry import STRATEGIES
@@ -85,7 +84,7 @@ class _EncoderCalls:
         self.images[key] += inputs[0].shape[0]
 
 
-def _deploy(strategy, fast_path, scenes=(1, 2), callbacks=()):
+def _deploy(strategy, fast_path, scenes=(1, 2), observers=()):
     """Run the strategy over the scenes; per adapted frame the odometry steps (N, 4, 4) and the
     logged losses (N, L), both over all scenes."""
     steps, losses = [], []
@@ -99,8 +98,8 @@ def _deploy(strategy, fast_path, scenes=(1, 2), callbacks=()):
             update_cycles=CYCLES,
             seed=index,
             fast_path=fast_path,
-            logger=logger,
-            callbacks=callbacks,
+            loggers=[logger],
+            observers=observers,
         )
         _, T_world_cam = module.slam.odometry_trajectory()
         steps.append(np.linalg.inv(T_world_cam[:-1]) @ T_world_cam[1:])
@@ -235,22 +234,21 @@ def test_learners_with_different_encoders_do_not_share_features():
     _assert_same_results(fast_strategy, fast, naive_strategy, naive)
 
 
-class _ChangeEncoderMidScene(L.Callback):
-    """Writes into the expert's pose encoder in place before the fourth frame, when the cache
+def _change_encoder_mid_scene(adaptation, outcome) -> None:
+    """Writes into the expert's pose encoder in place after the third frame, when the cache
     holds pose features of pair (1, 2) computed with the old weights (by the expert itself, or
     with split_replay by the generalizer for both)."""
-
-    def on_train_batch_start(self, trainer, module, batch, batch_idx) -> None:
-        if batch_idx == 3:
-            with torch.no_grad():
-                module.strategy.learners["expert"].pose_net.encoder.resnet.conv1.weight.mul_(1.05)
+    if outcome.frame_index == 2:
+        with torch.no_grad():
+            expert = adaptation.strategy.learners["expert"]
+            expert.pose_net.encoder.resnet.conv1.weight.mul_(1.05)
 
 
 @pytest.mark.parametrize("options", [FastPathOptions(), SPLIT], ids=["default", "split_replay"])
 def test_weights_written_mid_scene_invalidate_cached_features(options):
     fast_strategy, naive_strategy = _strategy(_OwnEncodersDual), _strategy(_OwnEncodersDual)
-    fast = _deploy(fast_strategy, options, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
-    naive = _deploy(naive_strategy, False, scenes=(1,), callbacks=[_ChangeEncoderMidScene()])
+    fast = _deploy(fast_strategy, options, scenes=(1,), observers=[_change_encoder_mid_scene])
+    naive = _deploy(naive_strategy, False, scenes=(1,), observers=[_change_encoder_mid_scene])
     _assert_same_results(fast_strategy, fast, naive_strategy, naive)
 
 

@@ -32,9 +32,9 @@ from itertools import chain
 import torch
 from torch import Tensor, nn
 
+from continual_slam.adaptation.options import AdaptationOptions
 from continual_slam.data.types import Triplet
 from continual_slam.learning import Learner, TripletFeatures
-from continual_slam.lit.options import AdaptationOptions
 from continual_slam.losses import SelfSupervisedLoss, identity_reprojection_errors
 from continual_slam.networks import DepthNet, PoseNet, is_frozen
 

@@ -2,7 +2,7 @@
 
 `AdaptationOptions` is the `adaptation:` node of `python train.py` (registered in Hydra's
 ConfigStore as `adaptation/base`, so `adaptation.update_cycles=abc` fails with the field's type
-in the message) and what the deployment library and `OnlineAdaptationModule` take from Python:
+in the message) and what the deployment library and `SceneAdaptation` take from Python:
 
     >>> options = AdaptationOptions(update_cycles=3)
     >>> options.min_distance_m, options.asynchronous.enabled
@@ -41,7 +41,7 @@ def _adam() -> dict[str, Any]:
 @dataclass
 class AsynchronousOptions:
     """CoVIO-style mode: poses at once from the current weights, the update cycles in a worker
-    thread behind the camera (`continual_slam.lit.asynchronous`).
+    thread behind the camera (`continual_slam.adaptation.asynchronous`).
 
     - `enabled`: off by default (the synchronous step is reproducible bit for bit, this is not).
     - `max_lag_frames`: a pose waits for the updates when its weights are older than this many used
@@ -63,7 +63,7 @@ class AsynchronousOptions:
 
 @dataclass
 class AdaptiveCyclesOptions:
-    """Adaptive update cycles (`continual_slam.lit.adaptive_cycles`): a learner's cycles on a
+    """Adaptive update cycles (`continual_slam.adaptation.adaptive_cycles`): a learner's cycles on a
     frame stop once the last step lowered its loss by less than a fraction of it.
 
     - `enabled`: off by default (the paper's fixed c).
@@ -100,7 +100,7 @@ class AdaptationOptions:
     - `min_distance_m`: frames are skipped until the robot drove this far (the paper: 0.2 m).
     - `freeze_encoders`: the encoders stay fixed online (the paper); false adapts them too.
     - `fast_path`: exact reuse of what the frozen encoders and the images give across update
-      cycles, triplets and learners (`continual_slam.lit.fast_path`); false: the naive step.
+      cycles, triplets and learners (`continual_slam.adaptation.fast_path`); false: the naive step.
     - `split_replay`: fast path: replay batches take the online sample from the cache and encode
       only the replayed ones (exact up to rounding).
     - `channels_last`: fast path: the networks in channels-last memory (the same arithmetic, summed
@@ -115,7 +115,7 @@ class AdaptationOptions:
     - `checkpoint_every_frames`: an in-scene checkpoint after every N incoming frames (0: only after
       each scene); a killed run resumes there, ending bit-identical on CPU.
     - `max_speed_mps`: speed readings above it (or negative, NaN) are replaced by the last valid one
-      and counted (`continual_slam.lit.input_guard`).
+      and counted (`continual_slam.adaptation.input_guard`).
     - `max_consecutive_faults`: updates in a row with a non-finite loss or gradient (each
       skipped and counted) before the scene stops with NumericalFaultError.
     - `mmap_threshold_bytes`: e.g. 1048576: glibc mmaps every tensor of 1 MiB and more, so freed

@@ -4,7 +4,7 @@ import pytest
 from tests.testing.engine import tiny_scene
 from torch.utils.data import DataLoader
 
-from continual_slam.lit.online import SceneFrames
+from continual_slam.adaptation.frames import SceneFrames
 
 
 @pytest.mark.parametrize(("num_workers", "first_index"), [(2, 0), (3, 2)])
