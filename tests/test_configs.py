@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import os
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import sys
 import pytest
 import yaml
 from hydra.utils import get_class
-from tests.testing.configs import compose_config, config_options
+from tests.testing.configs import CONF_DIR, compose_config, config_options
 
 from continual_slam.config_groups import GROUP_DESCRIPTIONS
 from continual_slam.registry import REGISTRIES
@@ -130,3 +131,50 @@ def test_a_strategy_preset_builds_its_strategy_with_its_addons(preset):
     assert {k: list(v) for k, v in strategy.addons.items()} == expected
     if preset == "general_agem_unprojected":
         assert strategy.addons["network"]["agem"].project is False
+
+
+#: groups whose options build this project's components from a `_target_`
+COMPONENT_GROUPS = ("strategy", "slam", "addon", "loss", "model", "buffer")
+#: restated values that differ from the class's default on purpose
+CHOSEN_IN_CONFIG = {
+    ("BalancedBuffer", "capacity"): "the config's budget; the class's None is unbounded",
+    ("BalancedBuffer", "max_bytes"): "the config's budget; the class's None is unbounded",
+    ("FifoBuffer", "capacity"): "the config's budget; the class's None is unbounded",
+    ("FifoBuffer", "max_bytes"): "the config's budget; the class's None is unbounded",
+}
+
+
+def _restated_defaults(node, found: list) -> list:
+    """(class, parameter, config value, code default) of every plain value a `_target_` node of
+    this project restates where its class has a default."""
+    if isinstance(node, dict):
+        target = node.get("_target_")
+        if isinstance(target, str) and target.startswith("continual_slam."):
+            parameters = inspect.signature(get_class(target)).parameters
+            for key, value in node.items():
+                parameter = parameters.get(key)
+                plain = not isinstance(value, dict) and "${" not in str(value)
+                if plain and parameter is not None and parameter.default is not parameter.empty:
+                    found.append((target.rsplit(".", 1)[1], key, value, parameter.default))
+        for value in node.values():
+            _restated_defaults(value, found)
+    elif isinstance(node, list):
+        for value in node:
+            _restated_defaults(value, found)
+    return found
+
+
+@pytest.mark.parametrize("group", COMPONENT_GROUPS)
+def test_a_component_config_restates_its_classs_defaults_unchanged(group):
+    """A default lives in the code; a YAML names it (so it can be overridden by name) with the
+    same value, unless CHOSEN_IN_CONFIG says why not."""
+    differing = []
+    for path in sorted((CONF_DIR / group).glob("*.yaml")):
+        node = yaml.safe_load(path.read_text())
+        for cls, key, value, default in _restated_defaults(node, []):
+            same = list(value) == list(default) if isinstance(value, list) else value == default
+            if not same and (cls, key) not in CHOSEN_IN_CONFIG:
+                differing.append(
+                    f"conf/{group}/{path.name}: {cls}.{key} {value!r}, code {default!r}"
+                )
+    assert not differing, "\n".join(differing)

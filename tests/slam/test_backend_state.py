@@ -26,7 +26,7 @@ pytestmark = pytest.mark.xdist_group("test_backend_state")
 
 def make_gtsam(optimizer: str = "isam2", similarity_threshold: float = 0.9) -> GtsamBackend:
     return GtsamBackend(
-        detector=LoopDetector(similarity_threshold, exclude_recent=20, cooldown=3),
+        detector=LoopDetector(similarity_threshold, exclude_recent=20, cooldown=3, search_every=1),
         pose_graph=functools.partial(PoseGraph, optimizer=optimizer),
         dense_map=DenseMap(keyframe_every=4, max_points=MAX_MAP_POINTS),
         descriptor=descriptor,
@@ -220,7 +220,9 @@ def test_loop_detector_resumes_with_its_grown_memory_and_cooldown():
         return proposals
 
     def make():
-        return LoopDetector(similarity_threshold=0.95, exclude_recent=10, cooldown=5)
+        return LoopDetector(
+            similarity_threshold=0.95, exclude_recent=10, cooldown=5, search_every=1
+        )
 
     expected = detect(make(), descriptors)
     first = make()

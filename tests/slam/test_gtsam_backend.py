@@ -44,7 +44,13 @@ def run_scene(backend, loop_scene, depth_net, pose_net, steps, frames=None):
 
 
 def make_backend(descriptor=thumbnail_descriptor, optimizer="isam2", **detector) -> GtsamBackend:
-    settings = {"similarity_threshold": 0.9, "exclude_recent": 20, "cooldown": 3, **detector}
+    settings = {
+        "similarity_threshold": 0.9,
+        "exclude_recent": 20,
+        "search_every": 1,
+        "cooldown": 3,
+        **detector,
+    }
     return GtsamBackend(
         detector=LoopDetector(**settings),
         pose_graph=functools.partial(PoseGraph, optimizer=optimizer),

@@ -24,7 +24,7 @@ def unit(*values: float) -> torch.Tensor:
 
 
 def test_detector_proposes_the_most_similar_old_frame_above_the_threshold():
-    detector = LoopDetector(similarity_threshold=0.95, exclude_recent=2)
+    detector = LoopDetector(similarity_threshold=0.95, exclude_recent=2, search_every=1, cooldown=0)
     places = [unit(1, 0, 0), unit(0, 1, 0), unit(0, 0, 1), unit(1, 1, 0)]
     assert [detector.add(p) for p in places] == [None] * 4
     candidate = detector.add(unit(0, 1, 0.05))  # frame 4 returns to frame 1's place
@@ -35,7 +35,7 @@ def test_detector_proposes_the_most_similar_old_frame_above_the_threshold():
 
 
 def test_detector_never_matches_the_most_recent_frames():
-    detector = LoopDetector(similarity_threshold=0.9, exclude_recent=3)
+    detector = LoopDetector(similarity_threshold=0.9, exclude_recent=3, search_every=1, cooldown=0)
     same = unit(1, 2, 3)
     proposals = [detector.add(same) for _ in range(6)]
     assert proposals[:4] == [None] * 4  # frames 1..3 have only excluded (recent) frames before
@@ -57,7 +57,7 @@ def test_search_every_and_cooldown_limit_the_searches():
 
 
 def test_non_finite_descriptor_is_stored_but_never_matches():
-    detector = LoopDetector(similarity_threshold=0.5, exclude_recent=0)
+    detector = LoopDetector(similarity_threshold=0.5, exclude_recent=0, search_every=1, cooldown=0)
     detector.add(unit(1, 0, 0))
     assert detector.add(torch.tensor([float("nan"), 0.0, 0.0])) is None
     candidate = detector.add(unit(1, 0, 0.1))
@@ -68,7 +68,9 @@ def test_non_finite_descriptor_is_stored_but_never_matches():
 def test_memory_grows_past_its_first_allocation():
     generator = torch.Generator().manual_seed(0)
     places = torch.nn.functional.normalize(torch.randn(300, 64, generator=generator), dim=1)
-    detector = LoopDetector(similarity_threshold=0.99, exclude_recent=10)
+    detector = LoopDetector(
+        similarity_threshold=0.99, exclude_recent=10, search_every=1, cooldown=0
+    )
     assert all(detector.add(p) is None for p in places)  # random places never match
     candidate = detector.add(places[150])
     assert len(detector) == 301 and candidate.key_earlier == 150
@@ -132,7 +134,7 @@ def test_detector_finds_the_true_revisits_of_a_loop_scene_and_no_false_loop(loop
     place within 6 m, same heading within 20 degrees) and nothing else: the first lap proposes
     nothing until it approaches its start. It says nothing about how well MobileNet features
     recognise places."""
-    detector = LoopDetector(similarity_threshold=0.9, exclude_recent=20)
+    detector = LoopDetector(similarity_threshold=0.9, exclude_recent=20, search_every=1, cooldown=0)
     candidates = []
     for frame in loop_scene.frames:
         candidate = detector.add(thumbnail_descriptor(frame.image[None])[0])
@@ -154,7 +156,9 @@ def test_random_loopnet_matches_exact_repeats_only(loop_scene):
     not the re-observed places of a second lap."""
     torch.manual_seed(0)
     loopnet = LoopNet()
-    detector = LoopDetector(similarity_threshold=0.99, exclude_recent=20)
+    detector = LoopDetector(
+        similarity_threshold=0.99, exclude_recent=20, search_every=1, cooldown=0
+    )
     first_lap = [f.image for f in loop_scene.frames[:FIRST_LAP_FRAMES]]
     repeats = list(range(20, 30))
     images = torch.stack(first_lap + [first_lap[k] for k in repeats])

@@ -46,7 +46,9 @@ def ground_truth(loop_scene, depth_of=None) -> SceneGroundTruth:
 
 def make_backend(keyframe_every: int = 4) -> GtsamBackend:
     return GtsamBackend(
-        detector=LoopDetector(similarity_threshold=0.9, exclude_recent=20, cooldown=3),
+        detector=LoopDetector(
+            similarity_threshold=0.9, exclude_recent=20, cooldown=3, search_every=1
+        ),
         dense_map=DenseMap(keyframe_every=keyframe_every),
         descriptor=thumbnail_descriptor,
     )

@@ -97,16 +97,17 @@ class LoopDetector:
     graph). The search runs on every ``search_every``-th frame and looks at the frames older than
     the ``exclude_recent`` ones just before the current frame (consecutive frames look alike
     without closing a loop); the best match is proposed when its similarity is at least
-    ``similarity_threshold``. For ``cooldown`` frames after an accepted loop no search runs (the
-    authors: 150), so one revisit does not add a loop edge per frame.
+    ``similarity_threshold``. For ``cooldown`` frames after an accepted loop no search runs, so
+    one revisit does not add a loop edge per frame. The defaults are the authors' (conf/slam/
+    gtsam.yaml restates them so they can be overridden by name).
     """
 
     def __init__(
         self,
         similarity_threshold: float = 0.99,
         exclude_recent: int = 250,
-        search_every: int = 1,
-        cooldown: int = 0,
+        search_every: int = 5,
+        cooldown: int = 150,
     ) -> None:
         if not -1.0 <= similarity_threshold <= 1.0:
             raise ValueError(f"similarity_threshold must be in [-1, 1], got {similarity_threshold}")

@@ -30,7 +30,7 @@ class OfflineStrategy(ContinualStrategy):
         self,
         *args,
         loss: SelfSupervisedLoss | None = None,
-        offline_steps: int = 20,
+        offline_steps: int = 200,
         offline_batch_size: int = 4,
         seed: int = 0,
         **kwargs,
