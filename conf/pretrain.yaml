@@ -25,7 +25,8 @@ optimizer:
   _partial_: true
   lr: 1.0e-4
   betas: [0.9, 0.999]
-  foreach: true             # the default per-tensor loop's results bit for bit, in fewer kernels
+  foreach: null             # torch's choice: the per-tensor loop on CPU (faster there), the
+                            # foreach kernels on CUDA; the same arithmetic bit for bit
 
 lr_scheduler:               # 1e-4 -> 1e-5 after 15 epochs
   _target_: torch.optim.lr_scheduler.StepLR

@@ -75,7 +75,8 @@ pretraining:                # the stream's first stage, on stream.pretraining_sc
     _partial_: true             # did not undo; at 1e-4 it starts at millimetre steps and the
     lr: 1.0e-4                  # online loop learns scale and direction in the first scene.)
     betas: [0.9, 0.999]
-    foreach: true           # the default per-tensor loop's results bit for bit, in fewer kernels
+    foreach: null           # torch's choice: the per-tensor loop on CPU (faster there), the
+                            # foreach kernels on CUDA; the same arithmetic bit for bit
   lr_scheduler: null        # e.g. CosineAnnealingLR (_partial_, T_max: ${pretraining.steps}),
                             # stepped per batch
   seed_buffer: true         # the pre-training triplets seed the replay buffer (paper: Cityscapes)

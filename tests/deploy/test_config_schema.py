@@ -111,11 +111,12 @@ def test_the_schema_is_found_by_a_fresh_process_through_the_hydra_plugin(tmp_pat
 
 
 def test_the_default_optimiser_steps_equal_the_per_tensor_loop():
-    """`foreach` (the default's) changes how the kernels run, not the arithmetic."""
+    """`foreach` (None by default: torch's per-tensor loop on CPU, the foreach kernels on CUDA)
+    changes how the kernels run, not the arithmetic."""
     spec = AdaptationOptions().optimizer
-    assert spec["foreach"] is True
+    assert spec["foreach"] is None
     results = []
-    for foreach in (True, False):
+    for foreach in (None, True, False):
         torch.manual_seed(0)
         net = PoseNet()
         optimizer = instantiate({**spec, "foreach": foreach})(net.decoder.parameters())
@@ -126,7 +127,8 @@ def test_the_default_optimiser_steps_equal_the_per_tensor_loop():
             (pose.axis_angle.square().sum() + pose.translation.abs().sum()).backward()
             optimizer.step()
         results.append([p.detach().clone() for p in net.decoder.parameters()])
-    assert all(torch.equal(a, b) for a, b in zip(*results, strict=True))
+    for other in results[1:]:
+        assert all(torch.equal(a, b) for a, b in zip(results[0], other, strict=True))
 
 
 def test_the_fast_preset_is_the_exact_options_with_its_approximations_on():

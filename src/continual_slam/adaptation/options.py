@@ -27,14 +27,15 @@ AUTOCAST_DTYPES = (None, "bfloat16", "float16")
 
 
 def _adam() -> dict[str, Any]:
-    # foreach: on CPU the same arithmetic as torch's default per-tensor loop, bit for bit, in
-    # fewer, larger kernels (tests/deploy/test_config_schema.py checks the equality)
+    # foreach None: torch's choice, the per-tensor loop on CPU (faster there than the foreach
+    # kernels: 0.84 against 1.0 s/frame at 32x96) and foreach on CUDA; both the same arithmetic
+    # bit for bit (tests/deploy/test_config_schema.py checks the equality)
     return {
         "_target_": "torch.optim.Adam",
         "_partial_": True,
         "lr": 1.0e-4,
         "betas": [0.9, 0.999],
-        "foreach": True,
+        "foreach": None,
     }
 
 
