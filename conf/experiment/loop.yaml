@@ -10,7 +10,7 @@
 # Pre-training: the main job's two cityscapes_like scenes (slow and straight: 6.5 m each, no
 # turn) and two other routes of the same city driven at this scene's frame rate and speeds, each
 # turning one corner (10 Hz, 7-9 m/s, 90 and 101 degrees, up to 3.2 deg and 0.86 m per frame),
-# 800 steps as the main job.
+# 600 steps (the main job takes 800; 600 keep the run within 15 minutes on 2 cores).
 # Departure from the paper: the velocity loss weighs 0.5 (the paper's lambda is 0.05), in the
 # pre-training and online. With 0.05 the turning pre-training collapses to a depth near the
 # DepthNet's minimum and millimetre steps, from which the deployment does not recover; with 0.5
@@ -20,6 +20,7 @@ defaults:
 loss:
   velocity_weight: 0.5      # the paper's 0.05 collapses the turning pre-training (see above)
 pretraining:
+  steps: 600                # the main job's 800 took the run to 17 minutes
   seed: 0                   # replicates (seed=1, 2 with stream.scenes.0.scene=2, 4) share one
                             # pre-training, as the protocol's replicates do
 stream:
