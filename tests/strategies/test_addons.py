@@ -419,7 +419,7 @@ def test_mir_replays_the_most_interfered_candidate_and_leaves_the_weights_unchan
     online = SceneTriplets([tiny_scene(seed=3, num_frames=3)])[0]
     before = parameters_of(learner)
     generator_state = mir.generator.get_state()
-    batch = mir.prepare_batch(learner, strategy.prepare_batch(learner, online), online)
+    batch = mir.prepare_batch(learner, strategy.prepare_batch(learner, online, online), online)
     assert batch.batch_size == 2 and torch.equal(batch.target[:1], online.target)
     after = parameters_of(learner)
     assert all(torch.equal(before[k], after[k]) for k in before)  # the virtual step undone

@@ -74,7 +74,7 @@ def test_dual_generalizer_batch_has_one_sample_per_earlier_environment_and_none_
     strategy.on_scene_start(SceneInfo("s", "current", 0))
     online = SceneTriplets([tiny_scene(seed=40, environment="current")])[0]
     generalizer, expert = strategy.learners["generalizer"], strategy.learners["expert"]
-    batch = strategy.prepare_batch(generalizer, online)
+    batch = strategy.prepare_batch(generalizer, online, online)
     assert batch.batch_size == 3
     assert torch.equal(batch.target[0], online.target[0])
     stored = {
@@ -89,7 +89,7 @@ def test_dual_generalizer_batch_has_one_sample_per_earlier_environment_and_none_
     for env, expected_count in (("env_a", 1), ("env_b", 1), ("current", 0)):
         hits = sum(any(torch.equal(r, s) for s in stored[env]) for r in replayed)
         assert hits == expected_count, env
-    assert strategy.prepare_batch(expert, online) is online
+    assert strategy.prepare_batch(expert, online, online) is online
 
 
 def test_dual_expert_and_generalizer_diverge_and_expert_restarts_from_generalizer():

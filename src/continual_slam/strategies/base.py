@@ -7,13 +7,13 @@ fixed order:
     on_scene_start(scene)                          once, before the scene's first frame
     for every used frame t, with its online triplet x_t (t-2, t-1, t):
         for learner in updating_learners():        in the order listed
-            batch = prepare_batch(learner, x_t)    e.g. replay mixing; x_t stays at index 0
+            batch = prepare_batch(learner, x_t, x_t)   e.g. replay mixing; x_t stays at index 0
             repeat update_cycles times:
                 prediction = forward pass of learner on batch
                 loss = prediction.terms.total + extra_loss(learner, batch, prediction)
                 backward
                 (a non-finite loss or gradient skips the rest of this cycle)
-                after_backward(learner)            gradients in .grad, before the step
+                gradients = after_backward(learner, gradients)   before the step
                 learner.optimizer.step()
         after_frame(x_t)                           e.g. add x_t to the replay buffer
     on_scene_end(scene)                            once, after the last frame
@@ -22,6 +22,9 @@ Add-ons (`continual_slam.strategies.addons`: EWC, SI, MAS, distillation, ...) at
 learner (`addons={"generalizer": {"ewc": EwcAddon()}}`) and run after each of these hooks (before
 it at scene end), chained by return values. The online loop calls the `run_<hook>` methods,
 which call the strategy's hook and then its add-ons'; a strategy overrides only the hooks.
+`prepare_batch(learner, batch, online)` and `after_backward(learner, gradients)` have one
+contract in both: each is given what the one before it returned (the strategy, first, the
+online triplet and the backward pass's gradients) and returns what the next one gets.
 
 Before the first scene of a fresh run, `seed_from_pretraining(environment, triplets)` marks the
 pre-training environment as seen and fills the buffer with its triplets (paper: the Cityscapes
@@ -116,14 +119,19 @@ class ContinualStrategy(ABC):
     def updating_learners(self) -> list[Learner]:
         return [learner for learner in self.learners.values() if learner.adapts]
 
-    def prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
-        return online
+    def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
+        """The batch `learner` adapts on; `batch` is the online triplet (B = 1) here, where the
+        chain starts, and `online` stays at index 0 of what is returned."""
+        return batch
 
     def extra_loss(self, learner: Learner, batch: Triplet, prediction: TripletPrediction) -> Tensor:
         return prediction.terms.total.new_zeros(())
 
-    def after_backward(self, learner: Learner) -> None:
-        """Called after each backward pass, before the optimiser step (e.g. Fisher estimates)."""
+    def after_backward(self, learner: Learner, gradients: dict[str, Tensor]) -> dict[str, Tensor]:
+        """After each backward pass, before the optimiser step (e.g. Fisher estimates):
+        `gradients`, the adapting parameters' by name; returns those the step uses (the same
+        tensors unless it changes them)."""
+        return gradients
 
     def after_frame(self, online: Triplet) -> None:
         """Called once per used frame after all updates."""
@@ -159,7 +167,7 @@ class ContinualStrategy(ABC):
             addon.follow_device(_device_of(learner))
 
     def run_prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
-        batch = self.prepare_batch(learner, online)
+        batch = self.prepare_batch(learner, online, online)
         for addon in self.addons.get(learner.name, {}).values():
             batch = addon.prepare_batch(learner, batch, online)
         return batch
@@ -173,15 +181,11 @@ class ContinualStrategy(ABC):
         return loss
 
     def run_after_backward(self, learner: Learner) -> None:
-        self.after_backward(learner)
-        addons = self.addons.get(learner.name)
-        if not addons:
-            return
         parameters = {
             n: p for n, p in learner.named_parameters() if p.requires_grad and p.grad is not None
         }
-        gradients = {n: p.grad for n, p in parameters.items()}
-        for addon in addons.values():
+        gradients = self.after_backward(learner, {n: p.grad for n, p in parameters.items()})
+        for addon in self.addons.get(learner.name, {}).values():
             gradients = addon.after_backward(learner, gradients)
         for name, gradient in gradients.items():
             if gradient is not parameters[name].grad:

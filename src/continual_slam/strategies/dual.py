@@ -39,10 +39,10 @@ class DualNetworkStrategy(ContinualStrategy):
         super().on_scene_start(scene)
         self.learners["expert"].copy_weights_from(self.learners["generalizer"])
 
-    def prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
+    def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
         if learner is self.learners["generalizer"]:
             return self.replay_batch(online)
-        return online
+        return batch
 
     def after_frame(self, online: Triplet) -> None:
         self.add_to_buffer(online)

@@ -33,7 +33,7 @@ class GeneralStrategy(_SingleNetworkStrategy):
 
     uses_replay = True
 
-    def prepare_batch(self, learner: Learner, online: Triplet) -> Triplet:
+    def prepare_batch(self, learner: Learner, batch: Triplet, online: Triplet) -> Triplet:
         return self.replay_batch(online)
 
     def after_frame(self, online: Triplet) -> None:
