@@ -132,7 +132,8 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
     import matplotlib.pyplot as plt
 
     count = max(len(scenes), 1)
-    figure = plt.figure(figsize=(max(3.2 * count, 6.4), 6.4))
+    # constrained layout keeps the axis labels, the twin axis and the legends apart
+    figure = plt.figure(figsize=(max(3.2 * count, 8.0), 6.8), layout="constrained")
     grid = figure.add_gridspec(2, count, height_ratios=[3, 2])
     for column, row in enumerate(scenes):
         axes = figure.add_subplot(grid[0, column])
@@ -162,7 +163,7 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
         )
         if any(row.get(key) is not None for row in scenes)
     ]
-    bottom = grid[1, :].subgridspec(1, 2 if quality else 1, wspace=0.5)
+    bottom = grid[1, :].subgridspec(1, 2 if quality else 1)
     axes = figure.add_subplot(bottom[0])
     positions = np.arange(len(scenes))
     ate = [_number(row.get("ate_percent_of_path")) for row in scenes]
@@ -174,12 +175,12 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
     ratio_axes = axes.twinx()
     ratio_axes.bar(positions + 0.2, ratio, width=0.4, color="C0", label="length ratio")
     ratio_axes.axhline(1.0, color="C0", lw=0.8, ls=":")
-    ratio_axes.set_ylabel("estimate / ground-truth path length")
+    ratio_axes.set_ylabel("path length, estimate / truth")
     # headroom above the bars for the legend, drawn on the twin axes (on top of both)
     axes.set_ylim(0, 1.35 * _finite_max(ate, 1.0))
     ratio_axes.set_ylim(0, 1.35 * _finite_max(ratio, 1.0))
     handles = [*axes.get_legend_handles_labels()[0], *ratio_axes.get_legend_handles_labels()[0]]
-    ratio_axes.legend(handles=handles, loc="upper left", fontsize=8, ncol=2)
+    ratio_axes.legend(handles=handles, loc="upper left", fontsize=7, ncol=2)
     if quality:
         axes = figure.add_subplot(bottom[1])
         width = 0.8 / len(quality)
@@ -189,8 +190,7 @@ def plot_run_summary(path: Path, scenes_dir: Path, scenes: list[dict]) -> None:
         axes.set_xticks(positions, labels, fontsize=7, rotation=12, ha="right")
         values = [_number(row.get(key)) for key, _ in quality for row in scenes]
         axes.set_ylim(0, 1.35 * _finite_max(values, 1.0))
-        axes.legend(loc="upper left", fontsize=8, ncol=2)
-    figure.tight_layout()
+        axes.legend(loc="upper left", fontsize=7, ncol=2 if len(scenes) > 1 else 1)
     figure.savefig(path, dpi=100)
     plt.close(figure)
 
