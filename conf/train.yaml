@@ -10,6 +10,7 @@ defaults:
   - trainer: cpu
   - logger: wandb
   - adaptation: base         # typed: continual_slam.adaptation.options.AdaptationOptions
+  - pretraining: base        # typed: continual_slam.deploy.pretraining_options.PretrainingOptions
   - _self_
   - experiment: null        # last: an experiment overrides this file's values too
 
@@ -49,40 +50,10 @@ evaluation:
     max_depth_m: 80.0       # prediction is clamped to it (80 m as on KITTI, Monodepth2)
     heldout_frames: 8       # frames per held-out scene, evenly spaced
 
-pretraining:                # the stream's first stage, on stream.pretraining_scenes
-  run: auto                 # auto: only when model.weights is unset; always; never
-  seed: ${seed}             # the pre-training's own seed: replicates of a deployment that vary
-                            # seed alone share one pre-training (and its cache) by fixing it
-  steps: 800                # optimiser steps (batches) of self-supervised pre-training (the
-                            # protocol takes 1000; 200 were too few for the metric scale)
-  batch_size: 4
-  min_distance_m: ${adaptation.min_distance_m}  # keyframe triplets, as deployment sees them
-  automask_warmup_steps: 200  # the first steps train without the auto-mask: from random weights
-                            # it hides almost every pixel (the identity beats any random warp)
-                            # and the networks escape to infinite depth with a constant pose
-                            # (with it from the first step a pre-training learnt a backward pose)
-  augmentation:             # the authors' (Monodepth2's), per sample; null: none
-    _target_: continual_slam.data.augmentation.TripletAugmentation
-    flip_probability: 0.5   # mirror the whole triplet
-    colour_jitter_probability: 0.5  # jitter what the networks see (the loss: the originals)
-    brightness: 0.2
-    contrast: 0.2
-    saturation: 0.2
-    hue: 0.1
-  log_images_every_n_steps: 100
-  optimizer:                # the paper's rate. (At 1e-3 the PoseNet learns the metric scale
-    _target_: torch.optim.Adam  # fast but settled on sideways motion, which online adaptation
-    _partial_: true             # did not undo; at 1e-4 it starts at millimetre steps and the
-    lr: 1.0e-4                  # online loop learns scale and direction in the first scene.)
-    betas: [0.9, 0.999]
-    foreach: null           # torch's choice: the per-tensor loop on CPU (faster there), the
-                            # foreach kernels on CUDA; the same arithmetic bit for bit
-  lr_scheduler: null        # e.g. CosineAnnealingLR (_partial_, T_max: ${pretraining.steps}),
-                            # stepped per batch
-  seed_buffer: true         # the pre-training triplets seed the replay buffer (paper: Cityscapes)
-  buffer_samples: null      # at most this many of them, evenly spread (null: all)
-  cache: true               # reuse weights pre-trained with the same settings (any strategy)
-  cache_dir: null           # null: $XDG_CACHE_HOME/continual_slam/pretrained
+# pretraining: the stream's first stage, on stream.pretraining_scenes: a typed schema with one
+# default each, the fields of continual_slam.deploy.pretraining_options.PretrainingOptions
+# (each explained in its docstring), composed from `pretraining: base` above; `python train.py
+# --cfg job --package pretraining` prints them. E.g. pretraining.steps=600, pretraining.run=never.
 
 hydra:
   callbacks:

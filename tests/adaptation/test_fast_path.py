@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 from tests.testing.configs import CONF_DIR
-from tests.testing.engine import run_scene, seeded_networks
+from tests.testing.engine import STRATEGY_ARGUMENTS, run_scene, seeded_networks
 
 from continual_slam.adaptation.fast_path import FastPathOptions, FrozenFeatureCache
 from continual_slam.adaptation.options import AsynchronousOptions
@@ -52,7 +52,7 @@ def _scene(seed: int, environment: str = "toy", num_frames: int = FRAMES) -> Toy
 def _strategy(name_or_cls, freeze_encoders: bool = True):
     cls = STRATEGIES.get(name_or_cls) if isinstance(name_or_cls, str) else name_or_cls
     buffer = UnboundedBuffer(seed=0) if cls.uses_replay else None
-    extra = {"offline_steps": 2} if name_or_cls == "offline" else {}  # its after-scene phase
+    extra = STRATEGY_ARGUMENTS.get(name_or_cls, {}) if isinstance(name_or_cls, str) else {}
     depth_net, pose_net = seeded_networks(0)
     strategy = cls(
         depth_net=depth_net,

@@ -3,6 +3,7 @@ weights cache, and a resumed run that does not pre-train again."""
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from tests.testing.configs import compose_config
 
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.pretraining import build_pretraining_triplets, pretraining_digest
+from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY, PretrainingOptions
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.run_state import load_run_state
@@ -107,6 +109,36 @@ def test_the_intra_op_thread_count_is_part_of_the_pretraining_digest(tmp_path: P
     finally:
         torch.set_num_threads(threads)
     assert one != two, "weights pre-trained with another thread count differ in their floats"
+
+
+#: for every PretrainingOptions field, a value other than the test config's (a new field
+#: without one fails the test below, so whether it enters the digest is decided for it)
+OTHER_VALUE = {
+    "run": "always",
+    "seed": 7,
+    "steps": 3,
+    "batch_size": 3,
+    "min_distance_m": 0.5,
+    "automask_warmup_steps": 1,
+    "augmentation": None,
+    "log_images_every_n_steps": 5,
+    "optimizer": {"_target_": "torch.optim.SGD", "_partial_": True, "lr": 0.1},
+    "lr_scheduler": {"_target_": "torch.optim.lr_scheduler.StepLR", "_partial_": True},
+    "seed_buffer": False,
+    "buffer_samples": 2,
+    "cache": False,
+    "cache_dir": "/elsewhere",
+}
+
+
+def test_every_pretraining_option_but_the_listed_ones_changes_the_cache_digest(tmp_path: Path):
+    assert set(OTHER_VALUE) == {f.name for f in dataclasses.fields(PretrainingOptions)}
+    base = pretraining_digest(_config(tmp_path))
+    for name, value in OTHER_VALUE.items():
+        cfg = _config(tmp_path)
+        cfg.pretraining[name] = value
+        changed = pretraining_digest(cfg) != base
+        assert changed == (name not in WEIGHTS_UNCHANGED_BY), name
 
 
 def test_given_weights_skip_pretraining_but_still_seed_the_buffer(tmp_path: Path):

@@ -39,8 +39,9 @@ PRESETS = {
     "general_der": "general+network.der",
     "expert_distill": "expert+network.distill",
 }
-# offline's after-scene phase in two steps instead of 20: the tests need it to run, not converge
-STRATEGY_ARGUMENTS = {"offline": {"offline_steps": 2}}
+# offline's after-scene phase in two steps instead of 200 (the tests need it to run, not
+# converge), on the loss the run would give it
+STRATEGY_ARGUMENTS = {"offline": {"offline_steps": 2, "loss": SelfSupervisedLoss()}}
 # what the run gives an add-on: its YAML's `buffer: ${buffer}`, the config adapter's `loss`
 ADDON_ARGUMENTS = {
     "der": lambda: {"buffer": UnboundedBuffer(seed=1)},

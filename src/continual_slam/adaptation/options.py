@@ -26,7 +26,9 @@ from typing import Any
 AUTOCAST_DTYPES = (None, "bfloat16", "float16")
 
 
-def _adam() -> dict[str, Any]:
+def default_optimizer() -> dict[str, Any]:
+    """The paper's Adam (lr 1e-4) as a partial config: the online updates' and the stream
+    pre-training's default."""
     # foreach None: torch's choice, the per-tensor loop on CPU (faster there than the foreach
     # kernels: 0.84 against 1.0 s/frame at 32x96) and foreach on CUDA; both the same arithmetic
     # bit for bit (tests/deploy/test_config_schema.py checks the equality)
@@ -149,7 +151,7 @@ class AdaptationOptions:
     autocast: str | None = None
     adaptive_cycles: AdaptiveCyclesOptions = field(default_factory=AdaptiveCyclesOptions)
     asynchronous: AsynchronousOptions = field(default_factory=AsynchronousOptions)
-    optimizer: Any = field(default_factory=_adam)
+    optimizer: Any = field(default_factory=default_optimizer)
 
     def __post_init__(self) -> None:
         at_least = {"update_cycles": 1, "max_consecutive_faults": 1, "checkpoint_every_frames": 0}

@@ -61,7 +61,7 @@ def run_pretraining(cfg: DictConfig, output_dir: Path) -> Path:
         optimizer=instantiate(cfg.optimizer),
         lr_scheduler=instantiate(cfg.lr_scheduler) if cfg.get("lr_scheduler") else None,
         log_images_every_n_steps=cfg.log_images_every_n_steps,
-        automask_warmup_steps=int(cfg.get("automask_warmup_steps") or 0),
+        automask_warmup_steps=int(cfg.automask_warmup_steps),
         augmentation=instantiate(augmentation)
         if (augmentation := cfg.get("augmentation"))
         else None,

@@ -26,7 +26,7 @@ from continual_slam.deploy.build import (
     build_trainer,
     trainer_device,
 )
-from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.deploy.config_schema import adaptation_options, pretraining_options
 from continual_slam.deploy.depth_evaluation import DepthEvaluation
 from continual_slam.deploy.fingerprint import config_fingerprint
 from continual_slam.deploy.pretraining import (
@@ -65,17 +65,26 @@ def build_strategy(cfg: DictConfig, model_cfg: DictConfig | None = None) -> Cont
         buffer=buffer,
         freeze_encoders=options.freeze_encoders,
         addons=build_addons(addons_cfg, cfg),
+        **loss_argument(strategy_factory.func, cfg),
     )
+
+
+def loss_argument(component: type, cfg: DictConfig) -> dict[str, SelfSupervisedLoss]:
+    """`{"loss": the online updates' loss}` when `component`'s constructor takes a `loss`
+    (a strategy or an add-on that computes the objective itself), else `{}`: the one way the
+    loss reaches a component, with the online overrides (`build_adaptation_loss`)."""
+    if "loss" not in inspect.signature(component).parameters:
+        return {}
+    return {"loss": build_adaptation_loss(cfg)}
 
 
 def build_addons(addons_cfg: DictConfig, cfg: DictConfig) -> dict[str, dict[str, StrategyAddon]]:
     """`strategy.addons` ({learner: {name: config}}) built; an add-on whose constructor takes a
-    `loss` gets the online updates' loss (`build_adaptation_loss`)."""
+    `loss` gets the online updates' loss (`loss_argument`)."""
     addons: dict[str, dict[str, StrategyAddon]] = {}
     for learner, by_name in addons_cfg.items():
         for name, node in by_name.items():
-            takes_loss = "loss" in inspect.signature(get_class(node._target_)).parameters
-            extra = {"loss": build_adaptation_loss(cfg)} if takes_loss else {}
+            extra = loss_argument(get_class(node._target_), cfg)
             addons.setdefault(str(learner), {})[str(name)] = instantiate(node, **extra)
     return addons
 
@@ -219,6 +228,7 @@ def _pretrained_strategy(
         if not OmegaConf.select(cfg, "model.weights.path"):
             log.warning(RANDOM_START_WARNING)
         return build_strategy(cfg), 0
+    options = pretraining_options(cfg)
     model_cfg, start_step = cfg.model, 0
     triplets, environment = build_pretraining_triplets(cfg)
     if wants_pretraining(cfg):
@@ -226,13 +236,13 @@ def _pretrained_strategy(
         model_cfg = OmegaConf.merge(
             cfg.model, {"weights": {"path": str(weights), "format": "native"}}
         )
-        start_step = int(cfg.pretraining.steps)
+        start_step = options.steps
         L.seed_everything(
             cfg.seed, workers=True, verbose=False
         )  # the same state whether or not cached
     strategy = build_strategy(cfg, model_cfg)
-    if cfg.pretraining.seed_buffer:
-        samples = evenly_spaced(triplets, cfg.pretraining.get("buffer_samples"))
+    if options.seed_buffer:
+        samples = evenly_spaced(triplets, options.buffer_samples)
         added = strategy.seed_from_pretraining(environment, samples)
         log.info("replay buffer seeded with %d %s triplets", added, environment)
     return strategy, start_step

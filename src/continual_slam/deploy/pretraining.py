@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import lightning as L
@@ -26,6 +27,8 @@ from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
 from continual_slam.deploy.build import build_networks, build_trainer
+from continual_slam.deploy.config_schema import pretraining_options
+from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.networks.state_dicts import torch_load
@@ -47,7 +50,7 @@ def pretraining_scene_configs(cfg: DictConfig) -> list:
 
 def wants_pretraining(cfg: DictConfig) -> bool:
     """Whether this fresh run pre-trains: `always`, or `auto` without given weights."""
-    choice = str(cfg.pretraining.run)
+    choice = pretraining_options(cfg).run
     if choice == "never" or not pretraining_scene_configs(cfg):
         return False
     weights = cfg.model.get("weights")
@@ -70,13 +73,15 @@ def build_pretraining_triplets(cfg: DictConfig) -> tuple[SceneTriplets, str]:
         raise ValueError(
             f"stream.pretraining_scenes must come from one environment, got {environments}"
         )
-    triplets = SceneTriplets(scenes, min_distance_m=float(cfg.pretraining.min_distance_m))
+    triplets = SceneTriplets(scenes, min_distance_m=pretraining_options(cfg).min_distance_m)
     return triplets, environments[0]
 
 
 def pretraining_digest(cfg: DictConfig) -> str:
-    """Digest of what determines the pre-trained weights (not the strategy, buffer or paths),
-    the intra-op thread count included: it changes how sums are split, so the floats."""
+    """Digest of what determines the pre-trained weights: the model, the loss, the scenes
+    (without their cache paths), every `PretrainingOptions` field but `WEIGHTS_UNCHANGED_BY`,
+    and the intra-op thread count (it changes how sums are split, so the floats); not the
+    strategy or the buffer."""
 
     def without_cache_dirs(node):
         if isinstance(node, dict):
@@ -85,29 +90,17 @@ def pretraining_digest(cfg: DictConfig) -> str:
             return [without_cache_dirs(v) for v in node]
         return node
 
+    options = asdict(pretraining_options(cfg))
     determining = {
         "version": PRETRAINING_VERSION,
-        "seed": int(cfg.pretraining.seed),
+        "seed": options.pop("seed"),
         "intra_op_threads": torch.get_num_threads(),
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "loss": OmegaConf.to_container(cfg.loss, resolve=True),
         "scenes": without_cache_dirs(
             OmegaConf.to_container(cfg.stream.pretraining_scenes, resolve=True)
         ),
-        "pretraining": {
-            k: v
-            for k, v in OmegaConf.to_container(cfg.pretraining, resolve=True).items()
-            if k
-            in (
-                "steps",
-                "batch_size",
-                "min_distance_m",
-                "optimizer",
-                "lr_scheduler",
-                "automask_warmup_steps",
-                "augmentation",
-            )
-        },
+        "pretraining": {k: v for k, v in options.items() if k not in WEIGHTS_UNCHANGED_BY},
     }
     text = json.dumps(determining, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -121,17 +114,16 @@ def pretrain_weights(
     it with the same settings (its metadata's digest; a run saves no state before its first
     scene, so one that failed after its pre-training starts over without pre-training
     again), else taken from the cache when it holds them."""
+    options = pretraining_options(cfg)
     target = output_dir / "pretrain" / "weights.pt"
     digest = pretraining_digest(cfg)
     if _weights_digest(target) == digest:
         log.info("pre-trained weights from this run folder's earlier start: %s", target)
         return target
-    cache_dir = cfg.pretraining.get("cache_dir")
-    use_cache = bool(cfg.pretraining.get("cache", True))
     cached = (
-        Path(str(cache_dir)).expanduser() if cache_dir else default_cache_dir()
+        Path(options.cache_dir).expanduser() if options.cache_dir else default_cache_dir()
     ) / f"{digest[:16]}.pt"
-    if use_cache and cached.is_file():
+    if options.cache and cached.is_file():
         try:
             load_weights(cached, *build_networks(cfg.model))
         except (ValueError, RuntimeError, OSError) as error:
@@ -142,31 +134,27 @@ def pretrain_weights(
             log.info("pre-trained weights from the cache %s", cached)
             return target
 
-    steps = int(cfg.pretraining.steps)
+    steps = options.steps
     environment = getattr(triplets.scenes[0], "environment", "?")
     log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)
-    seed = int(cfg.pretraining.seed)
+    seed = options.seed
     L.seed_everything(seed, workers=True, verbose=False)
     depth_net, pose_net = build_networks(cfg.model)
     module = PretrainModule(
         depth_net,
         pose_net,
         loss=instantiate(cfg.loss),
-        optimizer=instantiate(cfg.pretraining.optimizer),
-        lr_scheduler=instantiate(scheduler)
-        if (scheduler := cfg.pretraining.get("lr_scheduler"))
-        else None,
+        optimizer=instantiate(options.optimizer),
+        lr_scheduler=instantiate(options.lr_scheduler) if options.lr_scheduler else None,
         lr_scheduler_interval="step",
-        log_images_every_n_steps=int(cfg.pretraining.log_images_every_n_steps),
-        automask_warmup_steps=int(cfg.pretraining.get("automask_warmup_steps") or 0),
-        augmentation=instantiate(augmentation)
-        if (augmentation := cfg.pretraining.get("augmentation"))
-        else None,
+        log_images_every_n_steps=options.log_images_every_n_steps,
+        automask_warmup_steps=options.automask_warmup_steps,
+        augmentation=instantiate(options.augmentation) if options.augmentation else None,
         augmentation_seed=seed,
     )
     loader = DataLoader(
         triplets,
-        batch_size=int(cfg.pretraining.batch_size),
+        batch_size=options.batch_size,
         shuffle=True,
         collate_fn=collate_triplets,
         generator=torch.Generator().manual_seed(seed),
@@ -191,7 +179,7 @@ def pretrain_weights(
         "digest": pretraining_digest(cfg),
     }
     save_weights(target, depth_net, pose_net, metadata=metadata)
-    if use_cache:
+    if options.cache:
         cached.parent.mkdir(parents=True, exist_ok=True)
         save_weights(cached, depth_net, pose_net, metadata=metadata)
     return target

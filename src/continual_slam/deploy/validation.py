@@ -5,7 +5,7 @@ from __future__ import annotations
 from hydra.utils import get_class
 from omegaconf import DictConfig
 
-from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.deploy.config_schema import adaptation_options, pretraining_options
 from continual_slam.errors import ConfigError
 from continual_slam.registry import REGISTRIES
 from continual_slam.slam.loop_verification import THRESHOLDS
@@ -80,17 +80,8 @@ def validate_adaptation_config(cfg: DictConfig) -> None:
         )
     if not cfg.stream.get("scenes"):
         raise ConfigError("stream.scenes is empty: a deployment needs at least one scene")
-    pretraining = cfg.get("pretraining")
-    if pretraining is not None:
-        if str(pretraining.run) not in ("auto", "always", "never"):
-            raise ConfigError(
-                f"pretraining.run must be auto, always or never, got {pretraining.run!r}"
-            )
-        if int(pretraining.steps) < 1 or int(pretraining.batch_size) < 1:
-            raise ConfigError(
-                "pretraining.steps and pretraining.batch_size must be at least 1, got "
-                f"{pretraining.steps} and {pretraining.batch_size} (pretraining.run=never skips it)"
-            )
+    if cfg.get("pretraining") is not None:
+        pretraining_options(cfg)  # its own checks (PretrainingOptions), naming the key
     _check_registered(cfg.get("strategy"), "strategy", "strategies", "strategy")
     _check_registered(cfg.get("buffer"), "buffer", "buffers", "replay buffer")
     _check_registered(cfg.get("slam"), "slam", "slam", "SLAM backend")

@@ -33,7 +33,8 @@ class PretrainModule(L.LightningModule):
     automask_warmup_steps: the first steps train without the auto-mask. From random weights the
     auto-mask can hide almost every pixel (the identity beats any random warp), and the networks
     then escape to infinite depth with an arbitrary pose; measured on the synthetic world (see
-    conf/train.yaml, pretraining.automask_warmup_steps).
+    `PretrainingOptions.automask_warmup_steps`; no default here: each job states its own, 200
+    for the stream's pre-training, 300 for the protocol's and conf/pretrain.yaml's).
 
     augmentation: the training batches' flip and colour jitter (the authors pre-train with
     Monodepth2's; None trains on the triplets as they are), drawn from a generator seeded with
@@ -50,11 +51,11 @@ class PretrainModule(L.LightningModule):
         pose_net: PoseNet,
         loss: SelfSupervisedLoss,
         optimizer: OptimizerFactory,
+        automask_warmup_steps: int,
         lr_scheduler: SchedulerFactory | None = None,
         log_images_every_n_steps: int = 100,
         num_logged_images: int = 2,
         lr_scheduler_interval: str = "epoch",
-        automask_warmup_steps: int = 0,
         augmentation: TripletAugmentation | None = None,
         augmentation_seed: int = 0,
     ) -> None:

@@ -22,14 +22,15 @@ from continual_slam.strategies.base import ContinualStrategy, SceneInfo
 
 @STRATEGIES.register("offline")
 class OfflineStrategy(ContinualStrategy):
-    """Fixed weights during a scene; `offline_steps` updates on replayed batches after it."""
+    """Fixed weights during a scene; `offline_steps` updates on replayed batches after it, on
+    `loss` (the run gives the online updates' loss, as to every component that takes one)."""
 
     uses_replay = True
 
     def __init__(
         self,
         *args,
-        loss: SelfSupervisedLoss | None = None,
+        loss: SelfSupervisedLoss,
         offline_steps: int = 200,
         offline_batch_size: int = 4,
         seed: int = 0,
@@ -38,7 +39,7 @@ class OfflineStrategy(ContinualStrategy):
         super().__init__(*args, **kwargs)
         if offline_steps < 0 or offline_batch_size < 1:
             raise ValueError("offline_steps must be >= 0 and offline_batch_size >= 1")
-        self.loss = loss if loss is not None else SelfSupervisedLoss()
+        self.loss = loss
         self.offline_steps = offline_steps
         self.offline_batch_size = offline_batch_size
         self.seed = seed

@@ -6,14 +6,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from continual_slam.evaluation.protocol.report import RQ_SCALE, SCORE_LABELS, SCORE_NAMES
 from continual_slam.evaluation.statistics import paired_difference, summarize
 
-#: protocol.json score keys, their labels and the factor they are shown with
+#: protocol.json score keys, their labels and the factor they are shown with (the report's)
 SCORES = {
-    "aq_trans": ("AQ_trans", 1.0),
-    "aq_rot": ("AQ_rot", 1.0),
-    "rq_trans": ("RQ_trans x 10^-3", 1e3),
-    "rq_rot": ("RQ_rot x 10^-3", 1e3),
+    name: (SCORE_LABELS[name], RQ_SCALE if name.startswith("rq") else 1.0) for name in SCORE_NAMES
 }
 
 
