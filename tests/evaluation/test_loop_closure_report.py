@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from continual_slam.evaluation.loop_closure_report import loop_closure_table
 from continual_slam.evaluation.protocol.render import CommittedResult
+from continual_slam.evaluation.trajectory_io import format_kitti_poses
 
 
 def _run(folder, ate_m_odometry: float, ate_m: float, precision: float) -> object:
@@ -44,6 +46,26 @@ def test_one_row_per_run_then_the_mean_and_the_targets(tmp_path):
     )
     markdown = CommittedResult("table.json", table).tables()["table"].to_markdown()
     assert "| 00_loop_b | 200.0 | 6.0 | 4.0 | 0.67 |" in markdown
+    assert table["rows"][0][-1] == "--"  # no scene folder: no loop pair error
+
+
+def test_the_worst_loop_pair_error_comes_from_the_scene_folder(tmp_path):
+    run = _run(tmp_path / "a", 16.0, 4.0, 1.0)
+    scene = run / "scenes" / "00_loop_a"
+    scene.mkdir(parents=True)
+    truth = np.tile(np.eye(4), (4, 1, 1))
+    truth[:, 2, 3] = [0.0, 1.0, 2.0, 0.5]  # the last frame comes back near the first
+    estimate = truth.copy()
+    estimate[3, 2, 3] = 1.5  # the closed path leaves it 1 m off
+    (scene / "ground_truth.txt").write_text(format_kitti_poses(truth))
+    (scene / "trajectory.txt").write_text(format_kitti_poses(estimate))
+    (scene / "frame_indices.txt").write_text("0\n2\n4\n6\n")
+    loops = [
+        {"frame_earlier": 0, "frame_later": 6, "reason": "accepted"},
+        {"frame_earlier": 2, "frame_later": 6, "reason": "photometric_inconsistent"},
+    ]
+    (scene / "loops.json").write_text(json.dumps({"loops": loops}))
+    assert loop_closure_table([run])["rows"][0][-1] == "1.00"
 
 
 def test_a_run_without_the_pose_graph_is_refused(tmp_path):

@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from continual_slam.evaluation.loop_metrics import loop_detection_quality, pose_distance
+from continual_slam.evaluation.loop_metrics import (
+    loop_detection_quality,
+    loop_pair_errors,
+    pose_distance,
+)
 
 
 def _lap(frames_per_lap: int = 20, laps: float = 1.5, radius_m: float = 10.0) -> np.ndarray:
@@ -41,3 +45,24 @@ def test_no_loops_and_no_revisits():
     quality = loop_detection_quality([], T, exclude_recent=5)
     assert quality["revisit_frames"] == 0 and quality["loop_recall"] is None
     assert quality["loop_precision"] is None and quality["revisit_recall"] is None
+
+
+def test_loop_pair_errors_are_zero_on_the_truth_and_the_offset_of_a_misplaced_camera():
+    truth = np.tile(np.eye(4), (5, 1, 1))
+    truth[:, 0, 3] = np.arange(5.0)  # 1 m steps along x
+    assert loop_pair_errors([(0, 4), (1, 3)], truth, truth) == [0.0, 0.0]
+    # a rigidly moved copy of the path keeps every relative pose
+    moved = np.einsum("ij,njk->nik", _yaw(30.0, [5.0, -2.0, 1.0]), truth)
+    assert np.allclose(loop_pair_errors([(0, 4)], moved, truth), [0.0])
+    # the later camera placed 0.7 m from its earlier one where the truth has 3 m: 2.3 m off
+    estimate = truth.copy()
+    estimate[3, 0, 3] = 0.7
+    assert np.allclose(loop_pair_errors([(0, 3), (0, 2)], estimate, truth), [2.3, 0.0])
+
+
+def _yaw(degrees: float, translation) -> np.ndarray:
+    angle = np.radians(degrees)
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+    T[:3, 3] = translation
+    return T

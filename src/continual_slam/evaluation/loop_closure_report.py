@@ -2,17 +2,22 @@
 
 Each run folder holds one `python train.py experiment=loop` run (one scene, slam=gtsam) whose
 summary.json row gives the odometry's and the optimised path's ATE, the loops' precision and
-recall against the true revisits and the map's F-score at 0.5 m with and without the loops.
+recall against the true revisits and the map's F-score at 0.5 m with and without the loops; its
+scene folder (loops.json, trajectory.txt, ground_truth.txt) the worst accepted loop's pair error
+after closure (`loop_metrics.loop_pair_errors`).
 The notes hold the demonstration's targets (TARGETS), checked on the mean and run by run.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
+from continual_slam.evaluation.loop_metrics import loop_pair_errors
 from continual_slam.evaluation.run_comparison import scene_metrics
 from continual_slam.evaluation.statistics import summarize
+from continual_slam.evaluation.trajectory_io import read_kitti_poses
 
 #: (header, format, value of a scene row)
 COLUMNS = (
@@ -26,6 +31,7 @@ COLUMNS = (
     ("Revisit frames recalled", ".2f", lambda m: m.get("loop_recall")),
     ("Map F@0.5 m, odometry", ".2f", lambda m: m.get("map_odometry_fscore_50cm")),
     ("Map F@0.5 m, closed", ".2f", lambda m: m.get("map_fscore_50cm")),
+    ("Worst loop pair error (m)", ".2f", lambda m: m.get("loop_pair_error_max_m")),
 )
 
 
@@ -87,6 +93,7 @@ def loop_closure_table(runs: Sequence[Path]) -> dict:
         ((name, metrics),) = scenes.items()
         if "loops_accepted" not in metrics:
             raise ValueError(f"{run}: scene {name} did not run through slam=gtsam")
+        metrics = {**metrics, "loop_pair_error_max_m": worst_loop_pair_error(run / "scenes" / name)}
         cells = [column(metrics) for _, _, column in COLUMNS]
         values.append(cells)
         rows.append([name, *(_text(v, fmt) for v, (_, fmt, _) in zip(cells, COLUMNS, strict=True))])
@@ -108,13 +115,35 @@ def loop_closure_table(runs: Sequence[Path]) -> dict:
             f"{len(runs)} runs (replicates: other scene instances and seeds); ATE unaligned, as "
             "the method is metric. Loop precision: accepted loops within 2 m and 15 deg by the "
             "ground truth; revisits recalled: passes through an earlier place with a true "
-            "accepted loop.",
+            "accepted loop; worst loop pair error: of the accepted loops, the largest distance "
+            "between where the closed path puts a loop's later camera relative to its earlier "
+            "one and where the ground truth does.",
             _targets_note(
                 [dict(zip(HEADERS, cells, strict=True)) for cells in values],
                 dict(zip(HEADERS, (m.mean for m in means), strict=True)),
             ),
         ],
     }
+
+
+def worst_loop_pair_error(scene_dir: Path) -> float | None:
+    """The largest `loop_pair_errors` of the scene's accepted loops (m), from its folder; None
+    without accepted loops or without the files (a scene with no ground truth)."""
+    files = [scene_dir / name for name in ("loops.json", "trajectory.txt", "ground_truth.txt")]
+    if not all(path.is_file() for path in files):
+        return None
+    loops = json.loads(files[0].read_text())["loops"]
+    frames = [int(i) for i in (scene_dir / "frame_indices.txt").read_text().split()]
+    position = {frame: k for k, frame in enumerate(frames)}
+    pairs = [
+        (position[loop["frame_earlier"]], position[loop["frame_later"]])
+        for loop in loops
+        if loop["reason"] == "accepted"
+    ]
+    if not pairs:
+        return None
+    T_world_cam, T_world_cam_true = (read_kitti_poses(path) for path in files[1:])
+    return max(loop_pair_errors(pairs, T_world_cam, T_world_cam_true))
 
 
 def _text(value: float | None, fmt: str) -> str:

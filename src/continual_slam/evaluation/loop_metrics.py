@@ -9,6 +9,9 @@ consecutive revisit frames form one revisit (one pass through a place seen befor
 - recall: revisit frames that are the later frame of a true accepted loop / revisit frames; a
   detector with a cooldown after each accepted loop cannot reach 1, so revisit_recall counts the
   revisits (runs of revisit frames) with at least one true accepted loop.
+
+`loop_pair_errors` measures what a loop did to the path: how far the estimate places a loop's
+two cameras from where the ground truth has them, relative to each other.
 """
 
 from __future__ import annotations
@@ -23,6 +26,21 @@ def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     cosine = (np.trace(T_a[:3, :3].T @ T_b[:3, :3]) - 1.0) / 2.0
     angle = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
     return float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])), angle
+
+
+def loop_pair_errors(
+    pairs: Sequence[tuple[int, int]], T_world_cam: np.ndarray, T_world_cam_true: np.ndarray
+) -> list[float]:
+    """Per loop pair (earlier, later), as positions among the used frames: the translation (m)
+    of the estimate's relative pose of the pair against the ground truth's,
+    ``|t(inv(T_true_rel) @ T_rel)|`` with ``T_rel = inv(T_world_cam[earlier]) @
+    T_world_cam[later]``. T_world_cam, T_world_cam_true: (N, 4, 4)."""
+    errors = []
+    for earlier, later in pairs:
+        estimate = np.linalg.inv(T_world_cam[earlier]) @ T_world_cam[later]
+        truth = np.linalg.inv(T_world_cam_true[earlier]) @ T_world_cam_true[later]
+        errors.append(float(np.linalg.norm((np.linalg.inv(truth) @ estimate)[:3, 3])))
+    return errors
 
 
 def loop_detection_quality(
