@@ -25,6 +25,8 @@ GROUP_DESCRIPTIONS = {
     "logger": "experiment loggers",
     "adaptation": "the online updates' options; `base` is the typed schema "
     "(continual_slam.adaptation.options.AdaptationOptions), a file a preset over it",
+    "pretraining": "the stream's pre-training options; `base` is the typed schema "
+    "(continual_slam.deploy.pretraining_options.PretrainingOptions)",
     "environment": "synthetic environments of your own: `+environment@dataset.environment=<name>`",
     "experiment": "bundles of overrides (`conf/experiment/<name>.yaml` says what each is for)",
 }

@@ -345,6 +345,7 @@ RUN_SCENE_FILES = (
     "ground_truth.txt",
     "trajectory_odometry.txt",  # slam=gtsam: summary.png draws the odometry beside the result
     "map.png",  # slam=gtsam: the map against the world's geometry, shown in the docs
+    "diagnostics.png",  # per frame: losses, step against the truth, depth: where a run breaks
 )
 OVERLAY_STILL = "overlay_last_frame.png"  # from a scene's overlay.mp4 (outputs.video=true)
 
