@@ -16,6 +16,7 @@
 # A stopped protocol resumes with hydra.run.dir=<its folder>: finished scenes are not run again.
 # Real data: experiment=protocol_real (KITTI 09, 10, RobotCar, Cityscapes; the devkit's lengths).
 defaults:
+  - /protocol: base          # typed: continual_slam.deploy.protocol_options.ProtocolOptions
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
 pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
   steps: 1000               # weights it otherwise hides almost every pixel and the networks

@@ -14,6 +14,7 @@
 # replicate_scenes is empty and replicates vary only the adaptation seed (seed + r) on the same
 # scenes (protocol.json: "replicates_vary": "seed"); protocol.replicates=3 runs three seeds.
 defaults:
+  - /protocol: base          # typed: continual_slam.deploy.protocol_options.ProtocolOptions
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
 data_roots:
   kitti: ???

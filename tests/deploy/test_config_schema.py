@@ -18,7 +18,12 @@ from continual_slam.adaptation.options import (
     AdaptiveCyclesOptions,
     AsynchronousOptions,
 )
-from continual_slam.deploy.config_schema import adaptation_options
+from continual_slam.deploy.config_schema import (
+    adaptation_options,
+    pretraining_options,
+    protocol_options,
+)
+from continual_slam.errors import ConfigError
 from continual_slam.networks import PoseNet
 
 # A valid value other than the default for every option (nested ones with a dotted name).
@@ -145,3 +150,31 @@ def test_the_fast_preset_is_the_exact_options_with_its_approximations_on():
         compose_config("train", ["adaptation=fast", "adaptation.update_cycles=3"])
     )
     assert cycles.update_cycles == 3 and cycles.loss_scales == [0]
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("protocol.strategies=[dual,dual]", "protocol.strategies must name distinct"),
+        ("protocol.segment_lengths_m=[0,5]", "protocol.segment_lengths_m must be positive"),
+        ("protocol.ablation.adaptive_thresholds=[0.1,0.1]", "adaptive_thresholds must be distinct"),
+        ("protocol.ablation.streams=[]", "need protocol.ablation.streams"),
+        ("protocol.replicates=0", "protocol.replicates must be at least 1"),
+    ],
+)
+def test_the_protocol_options_refuse_impossible_values_naming_the_key(override, message):
+    cfg = compose_config("train", ["experiment=protocol_smoke", override])
+    with pytest.raises(ConfigError, match=message):
+        protocol_options(cfg)
+
+
+def test_the_typed_protocol_and_pretraining_nodes_fail_at_composition_on_a_wrong_key_or_type():
+    for override in ("protocol.replicatez=2", "protocol.replicates=two", "pretraining.stepz=3"):
+        with pytest.raises(Exception, match="protocol.replicate|pretraining.step"):
+            compose_config("train", ["experiment=protocol_smoke", override])
+    cfg = compose_config("train", ["experiment=protocol_smoke"])
+    assert pretraining_options(cfg).steps == 4
+    protocol = OmegaConf.to_container(cfg.protocol, resolve=True)
+    del protocol["strategies"]  # a protocol must say what it deploys: no default
+    with pytest.raises(ConfigError, match="strategies"):
+        protocol_options(OmegaConf.create({"protocol": protocol}))

@@ -17,20 +17,22 @@ strategies (`_streams_kept_for`); progress.json stays, so the run still counts a
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 from hydra.utils import get_class, instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.build import build_loggers
+from continual_slam.deploy.config_schema import protocol_options
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     pretrain_weights,
@@ -90,8 +92,19 @@ class Variant:
         )
 
 
+def typed_protocol(cfg: DictConfig) -> DictConfig:
+    """A copy of `cfg` whose `protocol` node is checked and completed by ProtocolOptions
+    (`config_schema.protocol_options`: its defaults filled in, its own checks run)."""
+    options = protocol_options(cfg)
+    typed = copy.deepcopy(cfg)
+    with open_dict(typed):
+        typed.protocol = asdict(options)
+    return typed
+
+
 def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictConfig]) -> None:
-    """Refuse unknown scene or strategy names and impossible values before any run starts."""
+    """Refuse unknown scene or strategy names and impossible values before any run starts
+    (`cfg` as `typed_protocol` gives it; ProtocolOptions checks the rest)."""
     protocol = cfg.protocol
     names = set(protocol.scenes)
     if cfg.get("init_state"):
@@ -109,34 +122,13 @@ def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictCo
         unknown = sorted(set(used) - names)
         if unknown:
             raise ValueError(f"{key} names {unknown}, not in protocol.scenes ({sorted(names)})")
-    strategies = list(protocol.strategies)
-    if not strategies or len(set(strategies)) != len(strategies):
-        raise ValueError(f"protocol.strategies must name distinct strategies, got {strategies}")
-    cycles = [int(c) for c in protocol.ablation.update_cycles]
-    if any(c < 1 for c in [*cycles, int(cfg.adaptation.update_cycles)]):
-        raise ValueError(f"update cycles must be at least 1, got {cycles}")
-    thresholds = [float(t) for t in protocol.ablation.get("adaptive_thresholds") or []]
-    if any(not t >= 0 for t in thresholds) or len(set(thresholds)) != len(thresholds):
-        raise ValueError(
-            f"protocol.ablation.adaptive_thresholds must be distinct and >= 0, got {thresholds}"
-        )
-    cycles += [int(cfg.adaptation.update_cycles)] * bool(thresholds)
-    if cycles and not protocol.ablation.streams:
-        raise ValueError(
-            "protocol.ablation.update_cycles and adaptive_thresholds need protocol.ablation.streams"
-        )
-    wanted = set(strategies) | ({str(protocol.ablation.strategy)} if cycles else set())
+    ablation = protocol.ablation
+    rows = bool(ablation.update_cycles) or bool(ablation.adaptive_thresholds)
+    wanted = set(protocol.strategies) | ({str(ablation.strategy)} if rows else set())
     missing = sorted(wanted - set(strategy_cfgs))
     if missing:
         raise ValueError(f"no strategy config given for {missing}")
-    if not list(protocol.segment_lengths_m) or min(protocol.segment_lengths_m) <= 0:
-        raise ValueError(
-            f"protocol.segment_lengths_m must be positive, got {list(protocol.segment_lengths_m)}"
-        )
     replicates(cfg)  # refuses a replicate_scenes table that does not fit
-    count = protocol.ablation.get("replicates")
-    if count is not None and int(count) < 0:
-        raise ValueError(f"protocol.ablation.replicates must be >= 0 or null, got {count}")
 
 
 def run_config(
@@ -222,7 +214,7 @@ def _ablation_variants(cfg: DictConfig) -> list[Variant]:
     ablation, strategy = cfg.protocol.ablation, str(cfg.protocol.ablation.strategy)
     fixed = [Variant(strategy, int(cycles)) for cycles in ablation.update_cycles]
     most = int(cfg.adaptation.update_cycles)
-    thresholds = ablation.get("adaptive_thresholds") or []
+    thresholds = ablation.adaptive_thresholds
     return fixed + [Variant(strategy, most, float(t)) for t in thresholds]
 
 
@@ -272,7 +264,7 @@ def _execute(
     def scenes_of(run: PlannedRun) -> list:
         return [scenes[name] for name in run.scenes]
 
-    prune_states = bool(cfg.protocol.get("prune_states", False))
+    prune_states = bool(cfg.protocol.prune_states)
     finished = {run.end for run in kept_for if _finished(folder(run), scenes_of(run))}
     kept_run_of = {run.end: run for run in kept_for}
     run_dirs: dict[Stream, Path] = {}
@@ -443,7 +435,7 @@ def _run_replicate(
         environment_of,
     )
     weights = shared_weights
-    if bool(protocol.get("replicate_pretraining", False)) and wants_pretraining(rep_cfg):
+    if protocol.replicate_pretraining and wants_pretraining(rep_cfg):
         triplets, _ = build_pretraining_triplets(rep_cfg)
         weights = pretrain_weights(rep_cfg, triplets, rep_dir, loggers=[])
     lengths_m = [float(length) for length in protocol.segment_lengths_m]
@@ -571,6 +563,7 @@ def run_protocol(
     are shared (output_dir/pretrain/) unless protocol.replicate_pretraining is set. Holds the
     folder's lock throughout (continual_slam.run_lock).
     """
+    cfg = typed_protocol(cfg)
     validate_protocol_config(cfg, strategy_cfgs)
     with run_folder_lock(output_dir):
         return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command)
@@ -590,10 +583,10 @@ def _run_protocol(
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
     weights = None
-    if not bool(protocol.get("replicate_pretraining", False)) and wants_pretraining(cfg):
+    if not protocol.replicate_pretraining and wants_pretraining(cfg):
         triplets, _ = build_pretraining_triplets(cfg)
         weights = pretrain_weights(cfg, triplets, output_dir, loggers=[])
-    ablation_replicates = protocol.ablation.get("replicates")
+    ablation_replicates = protocol.ablation.replicates
     ablation_count = len(all_replicates) if ablation_replicates is None else ablation_replicates
     has_ablation = bool(_ablation_variants(cfg)) and int(ablation_count) > 0
 
@@ -625,11 +618,11 @@ def _run_protocol(
         "command": command,
         "pretraining": pretrain,
         "replicates_vary": varies(protocol),
-        "replicate_pretraining": bool(protocol.get("replicate_pretraining", False)),
+        "replicate_pretraining": bool(protocol.replicate_pretraining),
         "segment_lengths_m": [float(length) for length in protocol.segment_lengths_m],
         "update_cycles": int(cfg.adaptation.update_cycles),
         "strategies": strategies,
-        "reference_strategy": str(protocol.get("reference_strategy", "dual")),
+        "reference_strategy": str(protocol.reference_strategy),
         "non_adapting_strategies": non_adapting,
         "aq_streams": [list(s) for s in streams.aq_streams],
         "rq_pairs": [[list(s), list(r)] for s, r in streams.rq_pairs],
