@@ -59,10 +59,21 @@ def test_the_worst_loop_pair_error_comes_from_the_scene_folder(tmp_path):
     estimate[3, 2, 3] = 1.5  # the closed path leaves it 1 m off
     (scene / "ground_truth.txt").write_text(format_kitti_poses(truth))
     (scene / "trajectory.txt").write_text(format_kitti_poses(estimate))
-    (scene / "frame_indices.txt").write_text("0\n2\n4\n6\n")
-    loops = [
-        {"frame_earlier": 0, "frame_later": 6, "reason": "accepted"},
-        {"frame_earlier": 2, "frame_later": 6, "reason": "photometric_inconsistent"},
+    loops = [  # keys: positions among the used frames (frames 0, 2, 4, 6)
+        {
+            "frame_earlier": 0,
+            "frame_later": 6,
+            "key_earlier": 0,
+            "key_later": 3,
+            "reason": "accepted",
+        },
+        {
+            "frame_earlier": 2,
+            "frame_later": 6,
+            "key_earlier": 1,
+            "key_later": 3,
+            "reason": "photometric_inconsistent",
+        },
     ]
     (scene / "loops.json").write_text(json.dumps({"loops": loops}))
     assert loop_closure_table([run])["rows"][0][-1] == "1.00"

@@ -176,7 +176,7 @@ def pretrain_weights(
         "environment": environment,
         "triplets": len(triplets),
         "global_step": trainer.global_step,
-        "digest": pretraining_digest(cfg),
+        "digest": digest,
     }
     save_weights(target, depth_net, pose_net, metadata=metadata)
     if options.cache:

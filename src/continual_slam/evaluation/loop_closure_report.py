@@ -127,19 +127,14 @@ def loop_closure_table(runs: Sequence[Path]) -> dict:
 
 
 def worst_loop_pair_error(scene_dir: Path) -> float | None:
-    """The largest `loop_pair_errors` of the scene's accepted loops (m), from its folder; None
-    without accepted loops or without the files (a scene with no ground truth)."""
+    """The largest `loop_pair_errors` of the scene's accepted loops (m), from its folder (loops'
+    `key_earlier` / `key_later`: positions among the used frames, the rows of trajectory.txt and
+    ground_truth.txt); None without accepted loops or without the files (no ground truth)."""
     files = [scene_dir / name for name in ("loops.json", "trajectory.txt", "ground_truth.txt")]
     if not all(path.is_file() for path in files):
         return None
     loops = json.loads(files[0].read_text())["loops"]
-    frames = [int(i) for i in (scene_dir / "frame_indices.txt").read_text().split()]
-    position = {frame: k for k, frame in enumerate(frames)}
-    pairs = [
-        (position[loop["frame_earlier"]], position[loop["frame_later"]])
-        for loop in loops
-        if loop["reason"] == "accepted"
-    ]
+    pairs = [(l["key_earlier"], l["key_later"]) for l in loops if l["reason"] == "accepted"]
     if not pairs:
         return None
     T_world_cam, T_world_cam_true = (read_kitti_poses(path) for path in files[1:])

@@ -181,11 +181,14 @@ class ContinualStrategy(ABC):
         return loss
 
     def run_after_backward(self, learner: Learner) -> None:
+        addons = self.addons.get(learner.name, {})
+        if not addons and type(self).after_backward is ContinualStrategy.after_backward:
+            return  # nothing reads the gradients: no per-update dict of them
         parameters = {
             n: p for n, p in learner.named_parameters() if p.requires_grad and p.grad is not None
         }
         gradients = self.after_backward(learner, {n: p.grad for n, p in parameters.items()})
-        for addon in self.addons.get(learner.name, {}).values():
+        for addon in addons.values():
             gradients = addon.after_backward(learner, gradients)
         for name, gradient in gradients.items():
             if gradient is not parameters[name].grad:
