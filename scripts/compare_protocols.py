@@ -11,12 +11,12 @@ results render` turns it into the docs' `results:NAME:table` blocks.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from continual_slam.evaluation.protocol.compare import protocol_comparison_table
+from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.table_result import script_command, write_table_result
 
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     try:
         first, second = (
-            json.loads(path.read_text()) for path in (args.first_protocol, args.second_protocol)
+            ProtocolResult.read(path) for path in (args.first_protocol, args.second_protocol)
         )
         table = protocol_comparison_table(
             first,
@@ -45,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 1
     table["notes"] += [
-        f"{args.first_label}: {first['command']} at {first['git']['commit'][:12]}; "
-        f"{args.second_label}: {second['command']} at {second['git']['commit'][:12]}.",
+        f"{args.first_label}: {first.command} at {first.git['commit'][:12]}; "
+        f"{args.second_label}: {second.command} at {second.git['commit'][:12]}.",
         *args.note,
     ]
     command = script_command(__file__, argv)

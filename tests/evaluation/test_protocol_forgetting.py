@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from tests.evaluation.support import protocol_content
 
 from continual_slam.deploy import protocol as runner
 from continual_slam.evaluation.protocol.forgetting import (
@@ -23,6 +24,7 @@ from continual_slam.evaluation.protocol.plan import (
     run_chain,
 )
 from continual_slam.evaluation.protocol.report import build_tables, depth_forgetting_table
+from continual_slam.evaluation.protocol.result import ProtocolResult
 
 ENVIRONMENTS = ["pre", "A", "B"]
 STREAM = ("c", "a", "b", "a")  # a: environment A, b: B; c: pre-training on "pre"
@@ -220,13 +222,7 @@ def test_without_held_out_scenes_the_protocol_has_no_depth_forgetting(tmp_path):
     single = runner._stream_forgetting([with_rows], ("c", "a"))
     assert single["runs"] == [str(with_rows)] and len(single["after"]) == 2
     assert forgetting_section(STREAM, ["dual"], [{"dual": None}, {"dual": None}], [0, 1]) is None
-    result = {
-        "strategies": [],
-        "segment_lengths_m": [1.0],
-        "replicates": [],
-        "table_rows": [],
-        "depth_forgetting": None,
-    }
+    result = ProtocolResult.from_dict(protocol_content(depth_forgetting=None))
     assert "depth_forgetting" not in build_tables(result)
 
 

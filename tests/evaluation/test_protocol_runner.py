@@ -27,6 +27,7 @@ from continual_slam.evaluation.protocol.plan import (
     states_no_longer_needed,
 )
 from continual_slam.evaluation.protocol.replicates import replicates
+from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.trajectory_io import read_kitti_poses
 from continual_slam.run_state import load_run_state
 
@@ -110,7 +111,10 @@ def protocol_run(tmp_path_factory):
         name: load_run_state(folder / name / "state")[0]["seen_environments"]
         for name in ("a-b-a", "b-a", "a-a")
     }
-    return cfg, path, json.loads(path.read_text()), wandb, seen
+    content = json.loads(path.read_text())
+    # the file is what its type writes: it reads back through ProtocolResult unchanged
+    assert ProtocolResult.read(path).to_dict() == content
+    return cfg, path, content, wandb, seen
 
 
 def test_each_strategy_runs_the_prefix_tree_once_and_continues_from_saved_state(protocol_run):

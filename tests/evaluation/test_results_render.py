@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from tests.evaluation.support import protocol_content
 
 from continual_slam.cli.main import main
 from continual_slam.evaluation.protocol.render import default_markdown_files, render_files
@@ -41,6 +42,7 @@ def tiny_result(replicates: int = 2) -> dict:
                 "replicate": r,
                 "seed": r,
                 "scenes": {"a": {"scene_name": f"a_{r}", "heading_change_deg": 90.0}},
+                "pretrained_weights": None,
                 "errors": errors,
                 "scores": scores,
                 "figures": {
@@ -51,19 +53,16 @@ def tiny_result(replicates: int = 2) -> dict:
                 },
             }
         )
-    return {
-        "format": 2,
-        "git": {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
-        "command": "python train.py experiment=protocol_smoke",
-        "wall_seconds": 5400.0,
-        "strategies": STRATEGIES,
-        "reference_strategy": "dual",
-        "non_adapting_strategies": ["fixed"],
-        "segment_lengths_m": [1.0, 2.0],
-        "table_rows": [[stream, used_for] for stream, used_for in STREAMS],
-        "replicates": entries,
-        "ablation": None,
-    }
+    return protocol_content(
+        command="python train.py experiment=protocol_smoke",
+        wall_seconds=5400.0,
+        strategies=STRATEGIES,
+        reference_strategy="dual",
+        non_adapting_strategies=["fixed"],
+        segment_lengths_m=[1.0, 2.0],
+        table_rows=[[stream, used_for] for stream, used_for in STREAMS],
+        replicates=entries,
+    )
 
 
 def _learner_forgetting(transfers: dict[str, tuple[list, list]], last: list[float]) -> dict:

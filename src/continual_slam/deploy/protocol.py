@@ -29,7 +29,6 @@ import numpy as np
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.build import build_loggers
 from continual_slam.deploy.config_schema import protocol_options
@@ -65,6 +64,7 @@ from continual_slam.evaluation.protocol.replicates import (
     summary_record,
     varies,
 )
+from continual_slam.evaluation.protocol.result import ProtocolResult, ReplicateResult
 from continual_slam.evaluation.statistics import paired_difference
 from continual_slam.provenance import git_revision
 from continual_slam.run_lock import run_folder_lock
@@ -419,7 +419,7 @@ def _run_replicate(
     output_dir: Path,
     shared_weights: Path | None,
     with_ablation: bool,
-) -> tuple[dict, list[dict], ProtocolStreams, dict[str, dict | None]]:
+) -> tuple[ReplicateResult, list[dict], ProtocolStreams, dict[str, dict | None]]:
     """Every strategy over every needed stream of one replicate in output_dir/replicate_<r>;
     returns its protocol.json entry, its run records, its streams and each strategy's
     depth-forgetting matrices of the longest stream (None without held-out scenes)."""
@@ -462,10 +462,10 @@ def _run_replicate(
     strategies = [str(s) for s in protocol.strategies]
     main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
     figure_scene = scenes[str(protocol.retention_figure.stream[-1])]
-    entry = {
-        "replicate": replicate.index,
-        "seed": replicate.seed,
-        "scenes": {
+    entry = ReplicateResult(
+        replicate=replicate.index,
+        seed=replicate.seed,
+        scenes={
             name: {
                 "environment": environment_of[name],
                 "scene_name": str(scene.scene_name),
@@ -474,15 +474,16 @@ def _run_replicate(
             }
             for name, scene in scenes.items()
         },
-        "pretrained_weights": None if weights is None else str(weights),
-        "errors": {s: _by_stream(main_errors[s]) for s in strategies},
-        "scores": {s: _scores(main_errors[s], streams) for s in strategies},
-        "figures": _figure_numbers(cfg, figure_scene, {s: scene_dirs_of[s] for s in strategies}),
-    }
-    if with_ablation:
-        entry["ablation_rows"] = [
-            {**row, "errors": _by_stream(row["errors"])} for row in _ablation_rows(cfg, errors)
-        ]
+        pretrained_weights=None if weights is None else str(weights),
+        errors={s: _by_stream(main_errors[s]) for s in strategies},
+        scores={s: _scores(main_errors[s], streams) for s in strategies},
+        figures=_figure_numbers(cfg, figure_scene, {s: scene_dirs_of[s] for s in strategies}),
+        ablation_rows=(
+            [{**row, "errors": _by_stream(row["errors"])} for row in _ablation_rows(cfg, errors)]
+            if with_ablation
+            else None
+        ),
+    )
     return entry, records, streams, {s: forgetting[s] for s in strategies}
 
 
@@ -491,13 +492,13 @@ def _heading_change(scene) -> float | None:
     return None if gt is None else heading_change_deg(np.asarray(gt))
 
 
-def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
+def _ablation_summary(cfg: DictConfig, entries: list[ReplicateResult]) -> dict:
     """Table 5's rows with one value per replicate that ran the ablation."""
-    ran = [entry for entry in entries if "ablation_rows" in entry]
+    ran = [entry for entry in entries if entry.ablation_rows is not None]
     streams = [format_stream(stream) for stream in _ablation_streams(cfg)]
     rows = []
     for i, variant in enumerate(_ablation_variants(cfg)):
-        per_replicate = [entry["ablation_rows"][i] for entry in ran]
+        per_replicate = [entry.ablation_rows[i] for entry in ran]
         rows.append(
             {
                 "update_cycles": variant.update_cycles,
@@ -510,25 +511,22 @@ def _ablation_summary(cfg: DictConfig, entries: list[dict]) -> dict:
         )
     return {
         "strategy": str(cfg.protocol.ablation.strategy),
-        "replicates": [entry["replicate"] for entry in ran],
+        "replicates": [entry.replicate for entry in ran],
         "streams": streams,
         "rows": rows,
     }
 
 
-def _score_summary(result: dict) -> dict:
+def _score_summary(strategies: list[str], reference: str, entries: list[ReplicateResult]) -> dict:
     """Per strategy and score: every replicate's value, mean, std and 95 % interval; the paired
     differences of the reference strategy to each baseline."""
     summary: dict = {"scores": {}, "paired_differences": {}}
-    per_strategy = {
-        s: [rep["scores"][s] for rep in result["replicates"]] for s in result["strategies"]
-    }
+    per_strategy = {s: [entry.scores[s] for entry in entries] for s in strategies}
     for strategy, scores in per_strategy.items():
         summary["scores"][strategy] = {}
         for name in report.SCORE_NAMES:
             values = [None if s is None else s[name] for s in scores]
             summary["scores"][strategy][name] = summary_record(values)
-    reference = result["reference_strategy"]
     if reference in per_strategy:
         for baseline in per_strategy:
             if baseline == reference:
@@ -612,42 +610,41 @@ def _run_protocol(
         for s in strategies
         if getattr(get_class(strategy_cfgs[s]._target_), "adapts", True) is False
     ]
-    result = {
-        "format": 2,
-        "git": git_revision(),
-        "command": command,
-        "pretraining": pretrain,
-        "replicates_vary": varies(protocol),
-        "replicate_pretraining": bool(protocol.replicate_pretraining),
-        "segment_lengths_m": [float(length) for length in protocol.segment_lengths_m],
-        "update_cycles": int(cfg.adaptation.update_cycles),
-        "strategies": strategies,
-        "reference_strategy": str(protocol.reference_strategy),
-        "non_adapting_strategies": non_adapting,
-        "aq_streams": [list(s) for s in streams.aq_streams],
-        "rq_pairs": [[list(s), list(r)] for s, r in streams.rq_pairs],
-        "table_rows": [[list(s), used_for] for s, used_for in streams.table_streams],
-        "pretrained_weights": None if weights is None else str(weights),
-        "replicates": entries,
-        "ablation": _ablation_summary(cfg, entries) if has_ablation else None,
-        "depth_forgetting": forgetting_section(
+    result = ProtocolResult(
+        git=git_revision(),
+        command=command,
+        pretraining=pretrain,
+        replicates_vary=varies(protocol),
+        replicate_pretraining=bool(protocol.replicate_pretraining),
+        segment_lengths_m=[float(length) for length in protocol.segment_lengths_m],
+        update_cycles=int(cfg.adaptation.update_cycles),
+        strategies=strategies,
+        reference_strategy=str(protocol.reference_strategy),
+        non_adapting_strategies=non_adapting,
+        aq_streams=[list(s) for s in streams.aq_streams],
+        rq_pairs=[[list(s), list(r)] for s, r in streams.rq_pairs],
+        table_rows=[[list(s), used_for] for s, used_for in streams.table_streams],
+        pretrained_weights=None if weights is None else str(weights),
+        replicates=entries,
+        ablation=_ablation_summary(cfg, entries) if has_ablation else None,
+        depth_forgetting=forgetting_section(
             _forgetting_stream(cfg, streams),
             strategies,
             forgetting,
             [replicate.index for replicate in all_replicates],
         ),
-        "runs": records,
-        "config": _resolved(cfg),
-    }
-    result["summary"] = _score_summary(result)
-    result["wall_seconds"] = time.perf_counter() - started
+        runs=records,
+        config=_resolved(cfg),
+        summary=_score_summary(strategies, str(protocol.reference_strategy), entries),
+        wall_seconds=time.perf_counter() - started,
+    )
     path = output_dir / "protocol.json"
-    atomic_write_bytes(path, (json.dumps(result, indent=2) + "\n").encode())
+    result.write(path)
     tables = report.build_tables(result)
     for name, table in tables.items():
         table.write(output_dir / "tables", name)
     figures.draw_figures(result, output_dir / "figures")
-    publish_results(loggers, tables, result["summary"]["scores"], output_dir / "figures")
+    publish_results(loggers, tables, result.summary["scores"], output_dir / "figures")
     for name in tables:
         print((output_dir / "tables" / f"{name}.md").read_text())
     print(f"run folder: {output_dir.resolve()} (protocol.json, tables/, figures/, replicate_*/)")

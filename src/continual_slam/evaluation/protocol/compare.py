@@ -4,9 +4,8 @@ the second's mean lies within the first's 95 % interval."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 from continual_slam.evaluation.protocol.report import RQ_SCALE, SCORE_LABELS, SCORE_NAMES
+from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.statistics import paired_difference, summarize
 
 #: protocol.json score keys, their labels and the factor they are shown with (the report's)
@@ -15,20 +14,19 @@ SCORES = {
 }
 
 
-def _replicate_keys(result: Mapping) -> list[tuple]:
+def _replicate_keys(result: ProtocolResult) -> list[tuple]:
     """What makes replicates comparable: each one's seed and scene instances."""
     return [
-        (rep["seed"], tuple(sorted((n, s["scene_name"]) for n, s in rep["scenes"].items())))
-        for rep in result["replicates"]
+        (rep.seed, tuple(sorted((n, s["scene_name"]) for n, s in rep.scenes.items())))
+        for rep in result.replicates
     ]
 
 
-def _scores(result: Mapping, strategy: str, label: str) -> dict[str, list[float | None]]:
-    if strategy not in result["strategies"]:
-        raise ValueError(f"{label}: no strategy {strategy!r} (it ran {result['strategies']})")
-    replicates = result["replicates"]
+def _scores(result: ProtocolResult, strategy: str, label: str) -> dict[str, list[float | None]]:
+    if strategy not in result.strategies:
+        raise ValueError(f"{label}: no strategy {strategy!r} (it ran {result.strategies})")
     return {
-        key: [None if (s := rep["scores"][strategy]) is None else s[key] for rep in replicates]
+        key: [None if (s := rep.scores[strategy]) is None else s[key] for rep in result.replicates]
         for key in SCORES
     }
 
@@ -44,14 +42,14 @@ def _text(values: list[float | None], factor: float) -> str:
 
 
 def protocol_comparison_table(
-    first: Mapping,
-    second: Mapping,
+    first: ProtocolResult,
+    second: ProtocolResult,
     strategy_first: str,
     strategy_second: str,
     labels: tuple[str, str],
 ) -> dict:
-    """The table.json content comparing `strategy_second` of protocol.json content `second`
-    with `strategy_first` of `first`. Raises ValueError unless both ran the same replicates
+    """The table.json content comparing `strategy_second` of protocol run `second` with
+    `strategy_first` of `first`. Raises ValueError unless both ran the same replicates
     (seeds and scene instances) and both strategies."""
     if _replicate_keys(first) != _replicate_keys(second):
         raise ValueError(
@@ -82,7 +80,7 @@ def protocol_comparison_table(
                 inside,
             ]
         )
-    count = len(first["replicates"])
+    count = len(first.replicates)
     return {
         "title": f"{labels[1]} against {labels[0]}",
         "columns": [

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from continual_slam.evaluation.protocol.result import ProtocolResult
+
 FIGURES = ("retention_trajectory", "retention_error")
 
 
@@ -107,24 +109,24 @@ def plot_retention_errors(
     plt.close(figure)
 
 
-def draw_figures(result: Mapping, folder: Path) -> list[Path]:
-    """Fig. 5 and 6 of a protocol.json's content into folder/retention_{trajectory,error}.png."""
-    strategies = list(result["strategies"])
-    replicates = result["replicates"]
-    stream = replicates[0]["figures"]["stream"]
+def draw_figures(result: ProtocolResult, folder: Path) -> list[Path]:
+    """Fig. 5 and 6 of a protocol run into folder/retention_{trajectory,error}.png."""
+    strategies = list(result.strategies)
+    replicates = result.replicates
+    stream = replicates[0].figures["stream"]
     title = f"{stream[-1]} after {' -> '.join(stream[:-1])}"
     panels = []
     for rep in replicates:
-        scene = rep["scenes"].get(stream[-1], {})
-        label = f"replicate {rep['replicate']}: {scene.get('scene_name', stream[-1])}"
-        panels.append({**rep["figures"], "label": label})
+        scene = rep.scenes.get(stream[-1], {})
+        label = f"replicate {rep.replicate}: {scene.get('scene_name', stream[-1])}"
+        panels.append({**rep.figures, "label": label})
     paths = [folder / f"{name}.png" for name in FIGURES]
     plot_retention_trajectories(paths[0], panels, strategies, title)
     errors = {
         s: [
             (c["frames"], c["error_percent"])
             for rep in replicates
-            if (c := rep["figures"]["relative_step_error_percent"].get(s)) is not None
+            if (c := rep.figures["relative_step_error_percent"].get(s)) is not None
         ]
         for s in strategies
     }

@@ -43,6 +43,7 @@ from continual_slam.config_groups import config_groups
 from continual_slam.evaluation.overlay import VIDEO_FILE, last_video_frame
 from continual_slam.evaluation.protocol.figures import draw_figures
 from continual_slam.evaluation.protocol.report import build_tables
+from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.run_summary import plot_run_summary, run_summary_table
 from continual_slam.evaluation.tables import Table
 
@@ -89,17 +90,19 @@ class BlockProblem:
 
 @dataclass(frozen=True)
 class CommittedResult:
-    """A results folder's file (protocol.json or summary.json) and its content."""
+    """A results folder's file (protocol.json, summary.json or table.json) and its content; a
+    protocol.json also as its ProtocolResult (`protocol`)."""
 
     file: str
     content: Mapping
+    protocol: ProtocolResult | None = None
 
     def provenance(self, name: str, results_dir_label: str) -> str:
         return provenance_line(name, self, results_dir_label)
 
     def tables(self) -> dict[str, Table]:
-        if self.file == "protocol.json":
-            return build_tables(self.content)
+        if self.protocol is not None:
+            return build_tables(self.protocol)
         if self.file == "summary.json":
             return {"scenes": run_summary_table(self.content["scenes"])}
         content = self.content
@@ -155,8 +158,12 @@ CONFIG_GROUPS = "config"
 def load_result(folder: Path) -> CommittedResult | None:
     """The result of one results folder: its first file of RESULT_FILES, or None."""
     for file in RESULT_FILES:
-        if (folder / file).is_file():
-            return CommittedResult(file, json.loads((folder / file).read_text()))
+        path = folder / file
+        if path.is_file():
+            content = json.loads(path.read_text())
+            if file == "protocol.json":
+                return CommittedResult(file, content, ProtocolResult.from_dict(content, str(path)))
+            return CommittedResult(file, content)
     return None
 
 
@@ -353,10 +360,12 @@ OVERLAY_STILL = "overlay_last_frame.png"  # from a scene's overlay.mp4 (outputs.
 def add_result(run_dir: Path, target: Path) -> list[Path]:
     """Copy a run folder's result files into `target` (a results folder); returns the copies.
 
-    A protocol run gives protocol.json; a `python train.py` run summary.json and, for each scene
-    it lists, the scene files of RUN_SCENE_FILES (those that exist) and, from a
-    scene's overlay.mp4, its last frame as overlay_last_frame.png."""
+    A protocol run gives protocol.json (read first: one of another schema version is refused);
+    a `python train.py` run summary.json and, for each scene it lists, the scene files of
+    RUN_SCENE_FILES (those that exist) and, from a scene's overlay.mp4, its last frame as
+    overlay_last_frame.png."""
     if (run_dir / "protocol.json").is_file():
+        ProtocolResult.read(run_dir / "protocol.json")
         target.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(run_dir / "protocol.json", target / "protocol.json")
         return [target / "protocol.json"]
@@ -457,8 +466,8 @@ def draw_result_figures(folder: Path) -> list[Path]:
     result = load_result(folder)
     if result is None:
         return []
-    if result.file == "protocol.json":
-        return list(draw_figures(result.content, folder / "figures"))
+    if result.protocol is not None:
+        return list(draw_figures(result.protocol, folder / "figures"))
     if result.file == "table.json":
         return []
     plot_run_summary(folder / "summary.png", folder / "scenes", list(result.content["scenes"]))

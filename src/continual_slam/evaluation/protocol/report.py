@@ -9,7 +9,8 @@ depth along the protocol's longest stream the same way.
 
 Ranks compare the means as printed, so equal printed numbers share a mark (the paper bolds
 B_expert and CL-SLAM alike where both give 2.50); missing values (None) are printed "--" and
-never ranked. `build_tables` makes every table from protocol.json's content alone, which is how
+never ranked. `build_tables` makes every table from protocol.json's content alone (a
+`ProtocolResult`), which is how
 `cslam results render` regenerates the README's tables.
 """
 
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 
 from continual_slam.evaluation.continual_metrics import Stream, format_stream
 from continual_slam.evaluation.kitti_metric import STEP_FRAMES
+from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.statistics import paired_difference, summarize
 from continual_slam.evaluation.tables import (
     MARK_LEGEND,
@@ -411,32 +413,32 @@ def _stream(text: str) -> Stream:
     return tuple(text.split(" -> "))
 
 
-def build_tables(result: Mapping) -> dict[str, Table]:
-    """Every table of a protocol.json's content: errors, aq, rq, differences (where the
-    reference strategy ran with a baseline), update_cycles (where the ablation ran),
-    depth_forgetting (where the runs scored held-out depth, stream.heldout_scenes)."""
-    strategies = list(result["strategies"])
-    lengths_m = list(result["segment_lengths_m"])
-    replicates = result["replicates"]
-    non_adapting = list(result.get("non_adapting_strategies", []))
-    rows = [(tuple(stream), used_for) for stream, used_for in result["table_rows"]]
+def build_tables(result: ProtocolResult) -> dict[str, Table]:
+    """Every table of a protocol run: errors, aq, rq, differences (where the reference strategy
+    ran with a baseline), update_cycles (where the ablation ran), depth_forgetting (where the
+    runs scored held-out depth, stream.heldout_scenes)."""
+    strategies = list(result.strategies)
+    lengths_m = list(result.segment_lengths_m)
+    replicates = result.replicates
+    non_adapting = list(result.non_adapting_strategies)
+    rows = [(tuple(stream), used_for) for stream, used_for in result.table_rows]
     errors = {
         s: {
-            stream: [rep["errors"][s][format_stream(stream)] for rep in replicates]
+            stream: [rep.errors[s][format_stream(stream)] for rep in replicates]
             for stream, _ in rows
         }
         for s in strategies
     }
-    scores = {s: [rep["scores"][s] for rep in replicates] for s in strategies}
+    scores = {s: [rep.scores[s] for rep in replicates] for s in strategies}
     tables = {
         "errors": errors_table(rows, errors, strategies, lengths_m),
         "aq": aq_table(scores, lengths_m),
         "rq": rq_table(scores, non_adapting, lengths_m),
     }
-    reference = result.get("reference_strategy")
+    reference = result.reference_strategy
     if reference in strategies and len(strategies) > 1:
         tables["differences"] = differences_table(reference, scores, non_adapting, lengths_m)
-    ablation = result.get("ablation") or {}
+    ablation = result.ablation or {}
     if ablation.get("rows"):
         streams = [_stream(s) for s in ablation["streams"]]
         ablation_rows = [
@@ -452,7 +454,7 @@ def build_tables(result: Mapping) -> dict[str, Table]:
         tables["update_cycles"] = update_cycles_table(
             ablation["strategy"], ablation_rows, streams, lengths_m
         )
-    forgetting = result.get("depth_forgetting") or {}
+    forgetting = result.depth_forgetting or {}
     if forgetting.get("strategies"):
         tables["depth_forgetting"] = depth_forgetting_table(forgetting, non_adapting)
     return tables
