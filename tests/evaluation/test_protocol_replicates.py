@@ -50,7 +50,6 @@ def test_an_empty_table_varies_only_the_seed():
         ([{"a": 0}, {"a": 1}], 2, r"missing \['b'\]"),
         ([{"a": 0, "b": {}, "c": 1}], 1, r"unknown \['c'\]"),
         ([{"a": "x", "b": {}}], 1, "a scene index or a mapping"),
-        ([], 0, "at least 1"),
     ],
 )
 def test_tables_that_do_not_fit_are_refused(table, count, message):

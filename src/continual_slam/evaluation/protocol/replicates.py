@@ -34,17 +34,9 @@ class Replicate:
         return f"replicate_{self.index}"
 
 
-def replicate_count(protocol: DictConfig) -> int:
-    value = protocol.get("replicates")
-    count = 1 if value is None else int(value)
-    if count < 1:
-        raise ValueError(f"protocol.replicates must be at least 1, got {count}")
-    return count
-
-
 def varies(protocol: DictConfig) -> str:
     """What differs between replicates: "scenes and seed" or "seed"."""
-    return "scenes and seed" if list(protocol.get("replicate_scenes") or []) else "seed"
+    return "scenes and seed" if list(protocol.replicate_scenes) else "seed"
 
 
 def _override(value) -> dict:
@@ -58,12 +50,13 @@ def _override(value) -> dict:
 
 
 def replicates(cfg: DictConfig, count: int | None = None) -> list[Replicate]:
-    """The first `count` replicates (protocol.replicates when None) of `cfg`'s protocol."""
+    """The first `count` replicates (protocol.replicates when None) of `cfg`'s protocol (its
+    options complete: deploy.protocol_options.ProtocolOptions)."""
     protocol = cfg.protocol
-    count = replicate_count(protocol) if count is None else int(count)
+    count = int(protocol.replicates) if count is None else int(count)
     table = [
         OmegaConf.to_container(entry, resolve=True) if isinstance(entry, DictConfig) else entry
-        for entry in (protocol.get("replicate_scenes") or [])
+        for entry in protocol.replicate_scenes
     ]
     if table and len(table) < count:
         raise ValueError(
