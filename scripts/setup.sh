@@ -21,12 +21,11 @@ shopt -s nullglob
 CSLAM_PLUGINS=("$CSLAM_ROOT"/plugins/*/)
 shopt -u nullglob
 project_files=("$CSLAM_ROOT/pyproject.toml" "${CSLAM_PLUGINS[@]/%/pyproject.toml}")
-wanted_stamp="$(cat "${project_files[@]}" | sha256sum | cut -d' ' -f1) $CSLAM_ROOT $CSLAM_TORCH_SPEC"
+# "bytecode": installs made before the compile step below get it on their next run
+wanted_stamp="$(cat "${project_files[@]}" | sha256sum | cut -d' ' -f1) $CSLAM_ROOT $CSLAM_TORCH_SPEC bytecode"
 if [ "$(cat "$stamp_file" 2>/dev/null)" != "$wanted_stamp" ]; then
   echo "[setup] installing continual_slam into $CSLAM_VENV (first run takes a few minutes)"
   "$CSLAM_VENV/bin/python" -m pip install --quiet --upgrade pip
-  # --no-compile: Python compiles the modules a run imports when it first imports them, instead
-  # of pip byte-compiling every file of torch and its dependencies up front.
   # shellcheck disable=SC2086
   "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile $CSLAM_TORCH_SPEC
   "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile -e "$CSLAM_ROOT[dev]"
@@ -34,6 +33,14 @@ if [ "$(cat "$stamp_file" 2>/dev/null)" != "$wanted_stamp" ]; then
   for plugin in "${CSLAM_PLUGINS[@]}"; do
     "$CSLAM_VENV/bin/python" -m pip install --quiet --no-compile -e "$plugin"
   done
+  # Byte-compile the installed packages once, on every core (pip's own compile is serial).
+  # Where PYTHONDONTWRITEBYTECODE is set (as on the project's machines) Python never writes a
+  # .pyc, so without this every process compiles lightning, torchmetrics, torchvision, scipy
+  # and matplotlib from source again: `import lightning` took 13.1 s instead of 6.6 s, and the
+  # suite starts dozens of train.py processes. -qq: a few packages ship files of Python 2
+  # syntax (test data) that cannot compile, which is expected.
+  site_packages=$("$CSLAM_VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+  "$CSLAM_VENV/bin/python" -m compileall -qq -j 0 "$site_packages" || true
   echo "$wanted_stamp" > "$stamp_file"
 fi
 

@@ -30,8 +30,17 @@ def _round_trip(value):
     return torch.load(buffer, weights_only=True)
 
 
-def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, slam=None):
-    """Run the scene with a checkpoint every 2 frames, appended to `saved` (round-tripped)."""
+def _deploy(
+    name,
+    saved: list,
+    kill_at: int | None = None,
+    resume_from=None,
+    slam=None,
+    kept_at: tuple[int, ...] | None = None,
+):
+    """Run the scene with a checkpoint every 2 frames, appended to `saved` (round-tripped);
+    kept_at: the frames whose checkpoints are kept (all when None: a round trip of a dual
+    strategy's state costs about half a second)."""
     strategy = make_strategy(name, seed=3)
     resume = None
     if resume_from is not None:
@@ -39,7 +48,8 @@ def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, sla
         strategy.load_state_dict(strategy_state)
 
     def on_checkpoint(module) -> None:
-        saved.append(_round_trip((strategy.state_dict(), module.scene_checkpoint())))
+        if kept_at is None or module.frames_total in kept_at:
+            saved.append(_round_trip((strategy.state_dict(), module.scene_checkpoint())))
         if module.frames_total == kill_at:
             raise Killed
 
@@ -58,14 +68,14 @@ def _deploy(name, saved: list, kill_at: int | None = None, resume_from=None, sla
 
 @pytest.fixture(scope="module")
 def uninterrupted():
-    """Per strategy name: the scene run through without a stop, with every checkpoint it
-    wrote on the way (read only)."""
+    """Per strategy name: the scene run through without a stop, with the checkpoints it wrote
+    at the frames this module's cases resume from (read only)."""
     runs = {}
 
     def run(name: str):
         if name not in runs:
             saved: list = []
-            runs[name] = (*_deploy(name, saved), saved)
+            runs[name] = (*_deploy(name, saved, kept_at=RESUMED_AT[name]), saved)
         return runs[name]
 
     return run
@@ -83,7 +93,14 @@ ADDON_CASES = [
 ]
 
 
-@pytest.mark.parametrize("name, kill_at", [("dual", 2), ("dual", 6), ("ewc", 6), *ADDON_CASES])
+RESUME_CASES = [("dual", 2), ("dual", 6), ("ewc", 6), *ADDON_CASES]
+#: per strategy name, the frames its cases resume from
+RESUMED_AT: dict[str, tuple[int, ...]] = {}
+for _name, _kill_at in (getattr(case, "values", case) for case in RESUME_CASES):
+    RESUMED_AT[_name] = (*RESUMED_AT.get(_name, ()), _kill_at)
+
+
+@pytest.mark.parametrize("name, kill_at", RESUME_CASES)
 def test_a_scene_resumed_from_a_checkpoint_ends_bit_identical(uninterrupted, name, kill_at):
     reference, reference_module, checkpoints = uninterrupted(name)
     # a run killed right after its checkpoint at frame kill_at leaves that checkpoint (killed

@@ -78,11 +78,25 @@ class _Killed(BaseException):
     """A kill injected at a write boundary of a scene's end."""
 
 
-def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path, monkeypatch):
+@pytest.fixture(scope="module")
+def uninterrupted_heldout_run(tmp_path_factory) -> Path:
+    """The run folder of `_config_with_heldout_depth`'s run without a stop (read only)."""
+    run_dir = tmp_path_factory.mktemp("uninterrupted")
+    run_adaptation(_config_with_heldout_depth(), run_dir)
+    return run_dir
+
+
+#: the tests that compare with the uninterrupted run share one worker, so it runs once
+SHARES_THE_UNINTERRUPTED_RUN = pytest.mark.xdist_group("test_adapt_run_uninterrupted")
+
+
+@SHARES_THE_UNINTERRUPTED_RUN
+def test_killed_run_resumes_with_the_same_final_state(
+    tmp_path: Path, monkeypatch, uninterrupted_heldout_run
+):
     import continual_slam.deploy.stream as stream
 
-    uninterrupted = tmp_path / "full"
-    run_adaptation(_config(TWO_SCENES + ["strategy=general"]), uninterrupted)
+    uninterrupted = uninterrupted_heldout_run
     save = stream.save_run_state
 
     def killed_after_the_first_scene(state_dir, strategy_state, progress):
@@ -92,9 +106,9 @@ def test_killed_run_resumes_with_the_same_final_state(tmp_path: Path, monkeypatc
     monkeypatch.setattr(stream, "save_run_state", killed_after_the_first_scene)
     interrupted = tmp_path / "interrupted"
     with pytest.raises(_Killed):
-        run_adaptation(_config(TWO_SCENES + ["strategy=general"]), interrupted)
+        run_adaptation(_config_with_heldout_depth(), interrupted)
     monkeypatch.undo()
-    resumed_summary = run_adaptation(_config(TWO_SCENES + ["strategy=general"]), interrupted)
+    resumed_summary = run_adaptation(_config_with_heldout_depth(), interrupted)
     assert len(json.loads(resumed_summary.read_text())["scenes"]) == 2
     full_state, _ = load_run_state(uninterrupted / "state")
     resumed_state, progress = load_run_state(interrupted / "state")
@@ -155,16 +169,16 @@ def _config_with_heldout_depth():
     return cfg
 
 
+@SHARES_THE_UNINTERRUPTED_RUN
 @pytest.mark.parametrize("kill", ["before_state_save", "before_progress_file", "after_both"])
 def test_a_kill_around_the_last_state_save_resumes_to_the_uninterrupted_files(
-    tmp_path: Path, monkeypatch, kill
+    tmp_path: Path, monkeypatch, kill, uninterrupted_heldout_run
 ):
     """Killed before the last scene's strategy.pt (the scene runs again), between it and
     progress.json, or after both, the resumed run's files equal the uninterrupted run's
     (times aside); the slow test below kills before every write of the scene's end."""
     import continual_slam.run_state as run_state
 
-    run_adaptation(_config_with_heldout_depth(), tmp_path / "full")
     save_state, save_progress = run_state.atomic_torch_save, run_state.save_progress_file
 
     def state_file(path, obj):
@@ -187,7 +201,7 @@ def test_a_kill_around_the_last_state_save_resumes_to_the_uninterrupted_files(
         run_adaptation(_config_with_heldout_depth(), run_dir)
     monkeypatch.undo()
     run_adaptation(_config_with_heldout_depth(), run_dir)
-    assert _run_files(run_dir) == _run_files(tmp_path / "full")
+    assert _run_files(run_dir) == _run_files(uninterrupted_heldout_run)
     resumed = json.loads((run_dir / "summary.json").read_text())
     assert len(resumed["depth_forgetting"]["rows"]) == 3  # start and each scene, once
 

@@ -72,6 +72,9 @@ def _job_pids(log: Path) -> set[int]:
     }
 
 
+# a launcher is a surface of its own: its end-to-end run (three train.py processes, ~30 s) is
+# in the slow tier; the configs above check that every launcher composes, in the default suite
+@pytest.mark.slow
 def test_a_joblib_multirun_runs_each_job_in_its_own_worker_with_its_results(repo_root, tmp_path):
     sweep_dir = tmp_path / "multirun"
     command = [

@@ -84,9 +84,9 @@ def test_the_cache_gives_the_same_weights_without_training_again(tmp_path: Path,
     third = torch.load(tmp_path / "third/pretrain/weights.pt", weights_only=True)
     assert all(torch.equal(v, third["depth_net"][k]) for k, v in first["depth_net"].items())
     load_weights(cached, DepthNet(), PoseNet())
-    # a different pre-training setting is a different cache entry
-    run_adaptation(_config(tmp_path, ["strategy=fixed", "pretraining.steps=3"]), tmp_path / "x")
-    assert len(list((tmp_path / "cache").glob("*.pt"))) == 2
+    # a different pre-training setting is a different cache entry: its digest names the file
+    # (each setting's digest: test_every_pretraining_option_but_the_listed_ones_changes_...)
+    assert cached.stem == pretraining_digest(_config(tmp_path, ["strategy=fixed"]))[:16]
 
 
 def test_replicates_varying_the_seed_share_a_pretraining_that_fixes_its_own(tmp_path: Path):
@@ -152,10 +152,11 @@ def test_given_weights_skip_pretraining_but_still_seed_the_buffer(tmp_path: Path
 
 
 def test_the_seed_can_be_limited_or_switched_off(tmp_path: Path):
-    limited = _config(tmp_path, ["strategy=dual", "pretraining.buffer_samples=3"])
+    # general: one network with dual's replay buffer (the seeding does not depend on the learners)
+    limited = _config(tmp_path, ["strategy=general", "pretraining.buffer_samples=3"])
     run_adaptation(limited, tmp_path / "limited")
     assert _buffer_environments(tmp_path / "limited").count("pre") == 3
-    off = _config(tmp_path, ["strategy=dual", "pretraining.seed_buffer=false"])
+    off = _config(tmp_path, ["strategy=general", "pretraining.seed_buffer=false"])
     run_adaptation(off, tmp_path / "off")
     assert "pre" not in _buffer_environments(tmp_path / "off")
 
