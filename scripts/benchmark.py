@@ -10,7 +10,7 @@ first in the same process, speedup_vs_naive, max_abs_pose_diff and max_abs_loss_
 adds the fast-path candidates switched on one after the other; --asynchronous runs the fast path
 in the asynchronous mode (poses at once, updates behind; the toy camera runs at 10 Hz) and adds
 its pose latency, lag and adapted frames. The logic lives in
-`continual_slam.benchmarking`.
+`scripts/benchmarking.py`.
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ import warnings
 from pathlib import Path
 
 import torch
+from benchmarking import benchmark, compose_benchmark_config, parse_fast_path
 
 from continual_slam.adaptation.fast_path import FastPathOptions
 from continual_slam.adaptation.options import AsynchronousOptions
-from continual_slam.benchmarking import benchmark, compose_benchmark_config, parse_fast_path
 from continual_slam.deploy.config_schema import adaptation_options
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import lightning as L
 import torch
+from benchmarking import AdaptedFrameIntervals, timing_trainer
 
 from continual_slam.adaptation.options import AdaptationOptions
-from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets

@@ -30,9 +30,9 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 import torch
+from benchmarking import AdaptedFrameIntervals, timing_trainer
 
 from continual_slam.adaptation.options import AdaptationOptions
-from continual_slam.benchmarking import AdaptedFrameIntervals, timing_trainer
 from continual_slam.buffers import UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.deploy.session import ContinualSLAM

@@ -3,7 +3,7 @@
     python scripts/update_cycles_fps.py --strategy dual --height 192 --width 640 --replay 1 \
         --frames 5 --warmup 1 [--cycles 1 2 3 4 5 6] [--json]
 
-Times the real online step (`continual_slam.benchmarking`, the path train.py runs, fast path on)
+Times the real online step (`scripts/benchmarking.py`, the path train.py runs, fast path on)
 for every cycle count in this one process, and prints a Markdown table of seconds per frame,
 frames per second and the frames per second relative to the first count, beside the paper's
 (Table 5: 1.00, 0.56, 0.40, 0.30, 0.24, 0.20 for c = 1..6). The errors of Table 5 come from the
@@ -19,8 +19,9 @@ import logging
 import warnings
 from pathlib import Path
 
+from benchmarking import benchmark, compose_benchmark_config
+
 from continual_slam.adaptation.fast_path import FastPathOptions
-from continual_slam.benchmarking import benchmark, compose_benchmark_config
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 PAPER_RELATIVE_FPS = {1: 1.00, 2: 0.56, 3: 0.40, 4: 0.30, 5: 0.24, 6: 0.20}

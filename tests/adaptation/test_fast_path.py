@@ -7,17 +7,17 @@ import functools
 import numpy as np
 import pytest
 import torch
-from tests.testing.configs import CONF_DIR
-from tests.testing.engine import STRATEGY_ARGUMENTS, run_scene, seeded_networks
-
-from continual_slam.adaptation.fast_path import FastPathOptions, FrozenFeatureCache
-from continual_slam.adaptation.options import AsynchronousOptions
-from continual_slam.benchmarking import (
+from scripts.benchmarking import (
     MemoryLogger,
     benchmark,
     compose_benchmark_config,
     parse_fast_path,
 )
+from tests.testing.configs import CONF_DIR
+from tests.testing.engine import STRATEGY_ARGUMENTS, run_scene, seeded_networks
+
+from continual_slam.adaptation.fast_path import FastPathOptions, FrozenFeatureCache
+from continual_slam.adaptation.options import AsynchronousOptions
 from continual_slam.buffers import ReplaySample, UnboundedBuffer
 from continual_slam.data.toy import ToyScene
 from continual_slam.data.triplets import SceneTriplets

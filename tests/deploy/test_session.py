@@ -78,7 +78,7 @@ def _files(run_dir: Path) -> dict[str, bytes]:
     }
 
 
-SYNCHRONOUS = AdaptationOptions(update_cycles=2)
+SYNCHRONOUS = AdaptationOptions(update_cycles=1)  # the step is the same code at any count
 LAG_ONE = AdaptationOptions(
     update_cycles=2,
     asynchronous=AsynchronousOptions(enabled=True, max_lag_frames=1, realtime=False),

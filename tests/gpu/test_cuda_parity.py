@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from scripts.benchmarking import bench_scene, compose_benchmark_config, run_online
 from tests.data.test_augmentation import random_triplet
 
 from continual_slam.adaptation.fast_path import FastPathOptions
-from continual_slam.benchmarking import bench_scene, compose_benchmark_config, run_online
 from continual_slam.geometry.projection import reproject_to_grid
 from continual_slam.learning import forward_triplet
 from continual_slam.losses import SelfSupervisedLoss

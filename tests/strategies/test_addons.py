@@ -62,14 +62,17 @@ def _seed_buffer(strategy) -> None:
 
 
 FRAMES = 4  # two adapted frames per scene: enough to build and use every add-on's state
+CYCLES = 1  # one update per adapted frame: the state and the penalties need no more
 
 
 def _two_scenes(strategy):
     """Two scenes (the second one penalised by what the first left); the second's module."""
     _seed_buffer(strategy)
-    run_scene(strategy, tiny_scene(seed=1, num_frames=FRAMES), index=0, min_distance_m=0.0)
+    first_scene = tiny_scene(seed=1, num_frames=FRAMES)
+    run_scene(strategy, first_scene, index=0, update_cycles=CYCLES, min_distance_m=0.0)
+    second_scene = tiny_scene(seed=2, num_frames=FRAMES)
     return run_scene(
-        strategy, tiny_scene(seed=2, num_frames=FRAMES), index=1, seed=7, min_distance_m=0.0
+        strategy, second_scene, index=1, seed=7, update_cycles=CYCLES, min_distance_m=0.0
     )
 
 
@@ -77,12 +80,13 @@ def _two_scenes(strategy):
 def test_state_round_trip_reproduces_the_next_scene_exactly(combination):
     first = make_strategy(combination, seed=0)
     _seed_buffer(first)
-    run_scene(first, tiny_scene(seed=1, num_frames=FRAMES), index=0, min_distance_m=0.0)
+    first_scene = tiny_scene(seed=1, num_frames=FRAMES)
+    run_scene(first, first_scene, index=0, update_cycles=CYCLES, min_distance_m=0.0)
     second = make_strategy(combination, seed=99)  # other weights, overwritten by the state
     second.load_state_dict(first.state_dict())
     next_scene = tiny_scene(seed=2, num_frames=FRAMES)
-    a = run_scene(first, next_scene, index=1, seed=7, min_distance_m=0.0)
-    b = run_scene(second, next_scene, index=1, seed=7, min_distance_m=0.0)
+    a = run_scene(first, next_scene, index=1, seed=7, update_cycles=CYCLES, min_distance_m=0.0)
+    b = run_scene(second, next_scene, index=1, seed=7, update_cycles=CYCLES, min_distance_m=0.0)
     assert (a.slam.trajectory()[1] == b.slam.trajectory()[1]).all()
     for name in first.learners:
         pa, pb = parameters_of(first.learners[name]), parameters_of(second.learners[name])

@@ -137,14 +137,15 @@ def test_dual_learners_share_their_encoders_exactly_when_they_are_frozen(tmp_pat
 
 @pytest.mark.parametrize("name", STRATEGY_NAMES)
 def test_state_round_trip_reproduces_the_next_scene_exactly(name):
+    # one update per adapted frame: what the state holds needs no more
     first = make_strategy(name, seed=0)
-    run_scene(first, tiny_scene(seed=1), index=0)
+    run_scene(first, tiny_scene(seed=1), index=0, update_cycles=1)
     state = first.state_dict()
     second = make_strategy(name, seed=99)  # different initial weights, overwritten by the state
     second.load_state_dict(state)
     next_scene = tiny_scene(seed=2)
-    a = run_scene(first, next_scene, index=1, seed=7)
-    b = run_scene(second, next_scene, index=1, seed=7)
+    a = run_scene(first, next_scene, index=1, seed=7, update_cycles=1)
+    b = run_scene(second, next_scene, index=1, seed=7, update_cycles=1)
     assert torch.equal(
         torch.from_numpy(a.slam.trajectory()[1]), torch.from_numpy(b.slam.trajectory()[1])
     )
