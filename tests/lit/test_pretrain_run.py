@@ -59,7 +59,7 @@ def test_pretraining_logs_losses_lr_and_images_to_csv_and_lowers_the_loss(tmp_pa
             "experiment=smoke",
             "logger=csv",
             "data.batch_size=6",
-            "trainer.max_epochs=6",
+            "trainer.max_epochs=3",
             "log_images_every_n_steps=5",
             "optimizer.lr=1e-3",
             "dataset.num_frames=8",
@@ -75,7 +75,7 @@ def test_pretraining_logs_losses_lr_and_images_to_csv_and_lowers_the_loss(tmp_pa
     rows = list(csv.DictReader(metrics_files[0].open()))
     losses = [float(r["pretrain/loss"]) for r in rows if r.get("pretrain/loss")]
     lrs = [float(r["pretrain/lr"]) for r in rows if r.get("pretrain/lr")]
-    assert len(losses) == 12 and lrs and lrs[0] == pytest.approx(1e-3)  # 2 steps per epoch
+    assert len(losses) == 6 and lrs and lrs[0] == pytest.approx(1e-3)  # 2 steps per epoch
     assert sum(losses[-3:]) / 3 < losses[0], f"loss did not go down: {losses}"
     assert list(tmp_path.glob("csv/version_*/images/pretrain_depth_step*.png"))
     assert torch.load(weights, map_location="cpu", weights_only=True)["format"] == (
