@@ -4,28 +4,30 @@ and the one safe reader of the torch files written so (`load_torch_file`)."""
 from __future__ import annotations
 
 import errno
-import io
 import os
 import re
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import torch
 
 from continual_slam.errors import InputFileError, MissingFileError
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write to a temporary file in the same folder, fsync it, then rename it over `path`."""
-    path = Path(path)
+@contextmanager
+def _atomic_file(path: Path) -> Iterator[BinaryIO]:
+    """A temporary file in `path`'s folder to write; when the block ends it is fsynced and
+    renamed over `path` (on an error it is removed, and a full disk named)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     descriptor, temporary = tempfile.mkstemp(
         prefix=f".{path.name}.", suffix=".tmp", dir=path.parent
     )
     try:
         with os.fdopen(descriptor, "wb") as file:
-            file.write(data)
+            yield file
             file.flush()
             os.fsync(file.fileno())
         os.chmod(temporary, 0o644)  # mkstemp creates 0600; saved state is ordinary user data
@@ -38,6 +40,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 error.errno, f"no space left on the device writing {path}: {kept}"
             ) from error
         raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write to a temporary file in the same folder, fsync it, then rename it over `path`."""
+    with _atomic_file(Path(path)) as file:
+        file.write(data)
 
 
 #: atomic_write_bytes' temporary files: ".<name>.<mkstemp's 8 characters>.tmp"
@@ -58,10 +66,10 @@ def remove_stale_temporaries(folder: str | Path) -> list[Path]:
 
 
 def atomic_torch_save(path: str | Path, obj: Any) -> None:
-    """torch.save, atomically (see `atomic_write_bytes`)."""
-    buffer = io.BytesIO()
-    torch.save(obj, buffer)
-    atomic_write_bytes(path, buffer.getvalue())
+    """torch.save, atomically (see `atomic_write_bytes`), streamed into the temporary file: no
+    copy of the serialised state in memory (a dual strategy's is about 200 MB)."""
+    with _atomic_file(Path(path)) as file:
+        torch.save(obj, file)
 
 
 def load_torch_file(path: str | Path, what: str) -> Any:
