@@ -14,6 +14,7 @@ the environment) write into the first one's folder, whose lock covers them: they
 from __future__ import annotations
 
 import fcntl
+import logging
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -22,6 +23,8 @@ from pathlib import Path
 from continual_slam.errors import UserError
 
 LOCK_FILE = ".lock"
+
+log = logging.getLogger(__name__)
 
 
 class RunFolderBusy(UserError, RuntimeError):
@@ -89,3 +92,26 @@ def run_folder_lock(folder: str | Path) -> Iterator[None]:
         yield
     finally:
         release_run_folder(folder)
+
+
+@contextmanager
+def waiting_lock(path: str | Path, what: str) -> Iterator[None]:
+    """Hold an OS lock on the file `path` for the block, waiting while another process holds
+    it (logged once, naming `what` it guards): for work that several runs would otherwise do
+    twice at once, e.g. the pre-training of one cache entry. As for run folders, the processes
+    of a distributed run other than its first take none."""
+    if _secondary_rank():
+        yield
+        return
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("waiting for %s: another process holds %s", what, path)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases its lock

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import threading
 from pathlib import Path
+from unittest import mock
 
 import pytest
 import torch
@@ -14,11 +16,13 @@ from omegaconf import open_dict
 from tests.testing.cityscapes import FIRST_NS, write_snippet
 from tests.testing.configs import compose_config
 
+from continual_slam.deploy import pretraining
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.pretraining import build_pretraining_triplets, pretraining_digest
 from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY, PretrainingOptions
 from continual_slam.networks import DepthNet, PoseNet
 from continual_slam.networks.checkpoints import load_weights, save_weights
+from continual_slam.run_lock import waiting_lock
 from continual_slam.run_state import load_run_state
 
 TINY = [
@@ -87,6 +91,35 @@ def test_the_cache_gives_the_same_weights_without_training_again(tmp_path: Path,
     # a different pre-training setting is a different cache entry: its digest names the file
     # (each setting's digest: test_every_pretraining_option_but_the_listed_ones_changes_...)
     assert cached.stem == pretraining_digest(_config(tmp_path, ["strategy=fixed"]))[:16]
+
+
+def test_a_run_needing_a_cache_entry_another_pre_trains_waits_and_reads_it(tmp_path: Path):
+    """Parallel jobs (a sweep's, a protocol fan-out's) pre-train one cache entry once: a run
+    that finds the entry's lock held waits, then takes the weights from the cache."""
+    cfg = _config(tmp_path, ["strategy=fixed"])
+    triplets, _ = build_pretraining_triplets(cfg)
+    pretraining.pretrain_weights(cfg, triplets, tmp_path / "first", loggers=[])
+    (cached,) = (tmp_path / "cache").glob("*.pt")
+    aside = cached.rename(tmp_path / "aside.pt")  # as if another job had not finished yet
+    trained: list = []
+    results: list = []
+
+    def second_job():
+        def counted(*args, **kwargs):
+            trained.append(args)
+
+        with mock.patch.object(pretraining, "_pretrain", side_effect=counted):
+            results.append(pretraining.pretrain_weights(cfg, triplets, tmp_path / "two", []))
+
+    with waiting_lock(cached.with_suffix(".lock"), "the test's pre-training"):
+        job = threading.Thread(target=second_job)
+        job.start()
+        job.join(timeout=2.0)
+        assert job.is_alive(), "the second job did not wait for the lock"
+        aside.rename(cached)  # the first job's weights arrive, then it lets go
+    job.join(timeout=60.0)
+    assert not trained and results == [tmp_path / "two" / "pretrain" / "weights.pt"]
+    assert results[0].read_bytes() == cached.read_bytes()
 
 
 def test_replicates_varying_the_seed_share_a_pretraining_that_fixes_its_own(tmp_path: Path):

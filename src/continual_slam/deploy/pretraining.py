@@ -32,6 +32,7 @@ from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.networks.state_dicts import torch_load
+from continual_slam.run_lock import waiting_lock
 
 log = logging.getLogger(__name__)
 
@@ -123,17 +124,35 @@ def pretrain_weights(
     cached = (
         Path(options.cache_dir).expanduser() if options.cache_dir else default_cache_dir()
     ) / f"{digest[:16]}.pt"
-    if options.cache and cached.is_file():
-        try:
-            load_weights(cached, *build_networks(cfg.model))
-        except (ValueError, RuntimeError, OSError) as error:
-            log.warning("ignoring the unreadable cached weights %s: %s", cached, error)
-        else:
-            # atomic: protocol runs sharing one folder may read `target` while another copies
-            atomic_write_bytes(target, cached.read_bytes())
-            log.info("pre-trained weights from the cache %s", cached)
-            return target
+    if not options.cache:
+        return _pretrain(cfg, triplets, output_dir, loggers, digest, target, cache=None)
+    # one process pre-trains a cache entry; another run that needs it at the same time (a
+    # sweep's or a protocol fan-out's parallel jobs) waits and then reads it from the cache
+    with waiting_lock(cached.with_suffix(".lock"), f"the pre-training of {cached.name}"):
+        if cached.is_file():
+            try:
+                load_weights(cached, *build_networks(cfg.model))
+            except (ValueError, RuntimeError, OSError) as error:
+                log.warning("ignoring the unreadable cached weights %s: %s", cached, error)
+            else:
+                # atomic: protocol runs sharing one folder may read `target` while another copies
+                atomic_write_bytes(target, cached.read_bytes())
+                log.info("pre-trained weights from the cache %s", cached)
+                return target
+        return _pretrain(cfg, triplets, output_dir, loggers, digest, target, cache=cached)
 
+
+def _pretrain(
+    cfg: DictConfig,
+    triplets: SceneTriplets,
+    output_dir: Path,
+    loggers: list,
+    digest: str,
+    target: Path,
+    cache: Path | None,
+) -> Path:
+    """Pre-train and write `target` (and `cache` unless None) with `digest` in the metadata."""
+    options = pretraining_options(cfg)
     steps = options.steps
     environment = getattr(triplets.scenes[0], "environment", "?")
     log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)
@@ -179,9 +198,9 @@ def pretrain_weights(
         "digest": digest,
     }
     save_weights(target, depth_net, pose_net, metadata=metadata)
-    if options.cache:
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        save_weights(cached, depth_net, pose_net, metadata=metadata)
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        save_weights(cache, depth_net, pose_net, metadata=metadata)
     return target
 
 
