@@ -3,9 +3,9 @@
 # replicates, the same scenes and pre-training) with the strategies and add-on combinations of
 # docs/strategies-and-buffers.md, and without Table 5's ablation.
 #   python train.py experiment=catalogue
-# scripts/run_catalogue.sh runs it as the published table was made: the pre-training and `fixed`
-# first, then two halves of the strategies side by side (one thread each), then this command,
-# which finds every scene finished and writes protocol.json and the tables.
+# On both cores, one job per replicate x strategy (docs/protocol.md, "Parallel jobs"):
+#   python train.py -m experiment=catalogue logger=none hydra/launcher=joblib \
+#       hydra.launcher.n_jobs=2 hydra.sweep.dir=outputs/catalogue
 # The add-ons keep their defaults (conf/addon/*.yaml): typical values of their papers, not tuned
 # on this protocol.
 defaults:

@@ -18,6 +18,7 @@
 defaults:
   - /protocol: base          # typed: continual_slam.deploy.protocol_options.ProtocolOptions
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
+  - override /hydra/sweeper: protocol_units  # -m: one job per unit (cli/fanout.py)
 pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
   steps: 1000               # weights it otherwise hides almost every pixel and the networks
   automask_warmup_steps: 300  # escape to infinite depth with a constant pose)

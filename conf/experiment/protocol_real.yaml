@@ -16,6 +16,7 @@
 defaults:
   - /protocol: base          # typed: continual_slam.deploy.protocol_options.ProtocolOptions
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
+  - override /hydra/sweeper: protocol_units  # -m: one job per unit (cli/fanout.py)
 data_roots:
   kitti: ???
   kitti_raw: null

@@ -160,6 +160,8 @@ def test_the_fast_preset_is_the_exact_options_with_its_approximations_on():
         ("protocol.ablation.adaptive_thresholds=[0.1,0.1]", "adaptive_thresholds must be distinct"),
         ("protocol.ablation.streams=[]", "need protocol.ablation.streams"),
         ("protocol.replicates=0", "protocol.replicates must be at least 1"),
+        ("protocol.fanout.replicate=0", "protocol.fanout.replicate and protocol.fanout.strategy"),
+        ("protocol.fanout.merge=true", "needs protocol.fanout.folder"),
     ],
 )
 def test_the_protocol_options_refuse_impossible_values_naming_the_key(override, message):

@@ -23,9 +23,10 @@ FORBIDDEN = {
     "a lent machine": re.compile(r"\blent\b", re.IGNORECASE),
     "a drawn machine": re.compile(r"\bdrawn\b", re.IGNORECASE),
     "the hand-over folder": re.compile(r"\.\./shared\b"),
-    # absolute, not below a placeholder (`<run>/state`, `${x}/y`), not a system path
+    # absolute, not below a placeholder (`<run>/state`, `${x}/y`), not a system path nor a
+    # Hydra config group (`override /hydra/sweeper: ...`)
     "a path outside the repository": re.compile(
-        r"(?<![\w./:~>})\]*-])/(?!path/to/|dev/|bin/|usr/|etc/|proc/)(?:[\w.-]+/)+[\w.-]*"
+        r"(?<![\w./:~>})\]*-])/(?!path/to/|dev/|bin/|usr/|etc/|proc/|hydra/)(?:[\w.-]+/)+[\w.-]*"
     ),
 }
 

@@ -389,7 +389,7 @@ def test_pretraining_is_shared_unless_each_replicate_pretrains_with_its_seed(
         calls.append((run_cfg.seed, output_dir))
         return output_dir / "pretrain" / "weights.pt"
 
-    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights, scenes, kept_for):
+    def execute(run_cfg, strategy_cfgs, variant, runs, output_dir, weights, scenes, kept_for, *_):
         calls.append(("execute", run_cfg.seed, output_dir, weights))
         raise _Stop
 

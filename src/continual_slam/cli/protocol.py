@@ -25,13 +25,19 @@ def compose_strategy_configs(names: list[str]) -> dict[str, DictConfig]:
 
 
 def run_protocol_job(cfg: DictConfig, output_dir: Path) -> Path:
-    """The protocol of `cfg.protocol` over every strategy it names; returns protocol.json."""
-    from continual_slam.deploy.protocol import run_protocol
+    """The protocol of `cfg.protocol` over every strategy it names, in the job's folder or, in
+    a fan-out's job, in the folder its jobs share (protocol.fanout.folder); returns
+    protocol.json (a unit: its replicate's folder)."""
+    from continual_slam.deploy.protocol import protocol_strategies, run_protocol, typed_protocol
 
-    protocol = cfg.protocol
-    names = [str(name) for name in protocol.strategies]
-    ablates = protocol.ablation.update_cycles or protocol.ablation.get("adaptive_thresholds")
-    if ablates and str(protocol.ablation.strategy) not in names:
-        names.append(str(protocol.ablation.strategy))
-    command = " ".join(["python train.py", *HydraConfig.get().overrides.task])
-    return run_protocol(cfg, output_dir, compose_strategy_configs(names), command=command)
+    typed = typed_protocol(cfg)
+    folder = typed.protocol.fanout.folder
+    names = protocol_strategies(typed)
+    task = [o for o in HydraConfig.get().overrides.task if not o.startswith("protocol.fanout.")]
+    command = " ".join(["python train.py", *task])
+    return run_protocol(
+        cfg,
+        Path(folder) if folder else output_dir,
+        compose_strategy_configs(names),
+        command=command,
+    )

@@ -31,13 +31,14 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.build import build_loggers
-from continual_slam.deploy.config_schema import protocol_options
+from continual_slam.deploy.config_schema import pretraining_options, protocol_options
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     pretrain_weights,
     wants_pretraining,
 )
 from continual_slam.deploy.stream import scene_folder_name
+from continual_slam.errors import ConfigError, UserError
 from continual_slam.evaluation.continual_metrics import Stream, continual_scores, format_stream
 from continual_slam.evaluation.heading import heading_change_deg
 from continual_slam.evaluation.protocol import figures, report
@@ -71,6 +72,10 @@ from continual_slam.run_lock import run_folder_lock
 from continual_slam.run_state import SCENE_CHECKPOINT_FILE, STATE_FILE, saved_progress
 
 log = logging.getLogger(__name__)
+
+
+class UnfinishedUnitError(UserError, RuntimeError):
+    """A fan-out's merge found a run that its unit did not finish."""
 
 
 @dataclass(frozen=True)
@@ -252,9 +257,11 @@ def _execute(
     weights: Path | None,
     scenes: Mapping[str, object],
     kept_for: list[PlannedRun],
+    deploy: bool = True,
 ) -> tuple[dict[Stream, Path], list[dict]]:
-    """Run the planned runs in order (a finished one is only read); returns each stream's scene
-    folder and a run record. scenes: the replicate's scene objects by name. With
+    """Run the planned runs in order (a finished one is only read; with deploy=False an
+    unfinished one is refused, naming its fan-out unit); returns each stream's scene folder and
+    a run record. scenes: the replicate's scene objects by name. With
     protocol.prune_states, a run's state is deleted once no run of `kept_for` (the variant's
     runs in any call of the protocol) is left to continue from it."""
 
@@ -285,6 +292,13 @@ def _execute(
         started = time.perf_counter()
         if _finished(run_dir, scenes_of(run)):
             summary_path = run_dir / "summary.json"
+        elif not deploy:
+            raise UnfinishedUnitError(
+                f"{run_dir} is not finished: the fan-out's unit of {output_dir.name} and "
+                f"strategy {variant.strategy!r} did not complete (it failed or was stopped). "
+                "Run the same fan-out command again: it resumes the units that are not done, "
+                "then merges"
+            )
         else:
             _check_init_state(init_state, run_dir)
             summary_path = run_adaptation(run_cfg, run_dir)
@@ -419,10 +433,14 @@ def _run_replicate(
     output_dir: Path,
     shared_weights: Path | None,
     with_ablation: bool,
-) -> tuple[ReplicateResult, list[dict], ProtocolStreams, dict[str, dict | None]]:
+    deploy: bool = True,
+    only_strategy: str | None = None,
+) -> tuple[ReplicateResult | None, list[dict], ProtocolStreams, dict[str, dict | None]]:
     """Every strategy over every needed stream of one replicate in output_dir/replicate_<r>;
     returns its protocol.json entry, its run records, its streams and each strategy's
-    depth-forgetting matrices of the longest stream (None without held-out scenes)."""
+    depth-forgetting matrices of the longest stream (None without held-out scenes).
+    deploy=False: every run must be finished (a fan-out's merge); only_strategy: a fan-out's
+    unit, which runs that strategy's variants and returns no entry."""
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     rep_cfg = replicate_config(cfg, replicate)
     rep_dir = output_dir / replicate.folder
@@ -445,10 +463,12 @@ def _run_replicate(
     longest = _forgetting_stream(rep_cfg, streams)
     records = []
     for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
+        if only_strategy is not None and variant.strategy != only_strategy:
+            continue
         kept_for = plan_runs(_streams_kept_for(rep_cfg, streams, variant) + needed)
         runs = plan_runs(needed)
         scene_dirs, run_records = _execute(
-            rep_cfg, strategy_cfgs, variant, runs, rep_dir, weights, scenes, kept_for
+            rep_cfg, strategy_cfgs, variant, runs, rep_dir, weights, scenes, kept_for, deploy
         )
         records += [{"replicate": replicate.index, **record} for record in run_records]
         errors[variant] = {
@@ -459,6 +479,8 @@ def _run_replicate(
             scene_dirs_of[variant.strategy] = scene_dirs
             chain = [_run_folder(rep_dir, variant, run) for run in run_chain(runs, longest)]
             forgetting[variant.strategy] = _stream_forgetting(chain, longest)
+    if only_strategy is not None:
+        return None, records, streams, forgetting
     strategies = [str(s) for s in protocol.strategies]
     main_errors = {s: errors[Variant(s, int(cfg.adaptation.update_cycles))] for s in strategies}
     figure_scene = scenes[str(protocol.retention_figure.stream[-1])]
@@ -563,8 +585,74 @@ def run_protocol(
     """
     cfg = typed_protocol(cfg)
     validate_protocol_config(cfg, strategy_cfgs)
+    fanout = cfg.protocol.fanout
+    if fanout.replicate is not None:  # a unit: each of its runs locks its own run folder
+        return _run_unit(cfg, Path(output_dir), strategy_cfgs)
     with run_folder_lock(output_dir):
-        return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command)
+        return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command, deploy=not fanout.merge)
+
+
+def protocol_strategies(cfg: DictConfig) -> list[str]:
+    """Every strategy the protocol deploys: protocol.strategies, then the ablation's strategy
+    where Table 5 runs and it is not among them."""
+    protocol = cfg.protocol
+    names = [str(name) for name in protocol.strategies]
+    ablates = protocol.ablation.update_cycles or protocol.ablation.adaptive_thresholds
+    if ablates and str(protocol.ablation.strategy) not in names:
+        names.append(str(protocol.ablation.strategy))
+    return names
+
+
+def _shared_weights(cfg: DictConfig, output_dir: Path) -> Path | None:
+    """The pre-trained weights every replicate starts from (output_dir/pretrain), or None where
+    each replicate pre-trains its own or there is no pre-training."""
+    if cfg.protocol.replicate_pretraining or not wants_pretraining(cfg):
+        return None
+    triplets, _ = build_pretraining_triplets(cfg)
+    return pretrain_weights(cfg, triplets, output_dir, loggers=[])
+
+
+def _with_ablation(cfg: DictConfig, replicate_index: int) -> bool:
+    """Whether replicate `replicate_index` runs Table 5 (protocol.ablation.replicates)."""
+    count = cfg.protocol.ablation.replicates
+    count = len(replicates(cfg)) if count is None else int(count)
+    return bool(_ablation_variants(cfg)) and replicate_index < count
+
+
+def _run_unit(cfg: DictConfig, output_dir: Path, strategy_cfgs: Mapping[str, DictConfig]) -> Path:
+    """One unit of a fan-out (protocol.fanout): replicate r's runs of one strategy, into the
+    shared folder; returns the replicate's folder. Parallel units pre-train once, through the
+    cache's lock (deploy.pretraining)."""
+    fanout = cfg.protocol.fanout
+    replicate_index, strategy = int(fanout.replicate), str(fanout.strategy)
+    all_replicates = replicates(cfg)
+    if not 0 <= replicate_index < len(all_replicates):
+        raise ConfigError(
+            f"protocol.fanout.replicate={replicate_index}: the protocol has replicates "
+            f"0..{len(all_replicates) - 1}"
+        )
+    if strategy not in protocol_strategies(cfg):
+        raise ConfigError(
+            f"protocol.fanout.strategy={strategy!r} is not deployed by the protocol "
+            f"({protocol_strategies(cfg)})"
+        )
+    if not pretraining_options(cfg).cache:
+        raise ConfigError(
+            "pretraining.cache=false: the units of a fan-out share one pre-training through "
+            "the cache, set pretraining.cache=true"
+        )
+    replicate = all_replicates[replicate_index]
+    weights = _shared_weights(cfg, output_dir)
+    _run_replicate(
+        cfg,
+        replicate,
+        strategy_cfgs,
+        output_dir,
+        weights,
+        _with_ablation(cfg, replicate_index),
+        only_strategy=strategy,
+    )
+    return output_dir / replicate.folder
 
 
 def _run_protocol(
@@ -572,6 +660,7 @@ def _run_protocol(
     output_dir: Path,
     strategy_cfgs: Mapping[str, DictConfig],
     command: str | None,
+    deploy: bool,
 ) -> Path:
     started = time.perf_counter()
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
@@ -580,19 +669,19 @@ def _run_protocol(
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
         logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
-    weights = None
-    if not protocol.replicate_pretraining and wants_pretraining(cfg):
-        triplets, _ = build_pretraining_triplets(cfg)
-        weights = pretrain_weights(cfg, triplets, output_dir, loggers=[])
-    ablation_replicates = protocol.ablation.replicates
-    ablation_count = len(all_replicates) if ablation_replicates is None else ablation_replicates
-    has_ablation = bool(_ablation_variants(cfg)) and int(ablation_count) > 0
+    weights = _shared_weights(cfg, output_dir)
+    has_ablation = any(_with_ablation(cfg, replicate.index) for replicate in all_replicates)
 
     entries, records, streams, forgetting = [], [], None, []
     for replicate in all_replicates:
-        with_ablation = has_ablation and replicate.index < int(ablation_count)
         entry, run_records, rep_streams, rep_forgetting = _run_replicate(
-            cfg, replicate, strategy_cfgs, output_dir, weights, with_ablation
+            cfg,
+            replicate,
+            strategy_cfgs,
+            output_dir,
+            weights,
+            _with_ablation(cfg, replicate.index),
+            deploy=deploy,
         )
         if streams is not None and rep_streams != streams:
             raise ValueError(

@@ -59,6 +59,36 @@ class AblationOptions:
 
 
 @dataclass
+class FanoutOptions:
+    """One job of a protocol fanned out over parallel jobs (the `protocol_units` sweeper sets
+    these; `python train.py -m experiment=<protocol> hydra/launcher=joblib`).
+
+    - `folder`: the protocol's folder that every job shares (the sweep's folder); None: the
+      job's own output folder, as a protocol run in one process.
+    - `replicate` and `strategy`: a unit: only this replicate's runs of this strategy (its
+      ablation variants too), and no protocol.json; both or neither.
+    - `merge`: the last job: deploys nothing, refuses runs that are not finished (naming their
+      units) and writes protocol.json, the tables and the figures.
+    """
+
+    folder: str | None = None
+    replicate: int | None = None
+    strategy: str | None = None
+    merge: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.replicate is None) != (self.strategy is None):
+            raise ValueError(
+                "protocol.fanout.replicate and protocol.fanout.strategy name one unit "
+                "together: give both or neither"
+            )
+        if self.merge and self.replicate is not None:
+            raise ValueError("protocol.fanout.merge is the job after the units, not a unit")
+        if (self.merge or self.replicate is not None) and not self.folder:
+            raise ValueError("a unit or the merge of a fan-out needs protocol.fanout.folder")
+
+
+@dataclass
 class ProtocolOptions:
     """The paper's evaluation protocol over named deployment scenes.
 
@@ -75,6 +105,7 @@ class ProtocolOptions:
     - `replicate_pretraining`: pre-train per replicate with its seed (else one shared).
     - `prune_states`: delete a run's strategy.pt once no run is left to continue from it.
     - `reference_strategy`: the paired-difference table's, this strategy minus each other one.
+    - `fanout`: set in the jobs of a fan-out over parallel jobs (FanoutOptions).
     """
 
     pretraining: str = MISSING
@@ -90,6 +121,7 @@ class ProtocolOptions:
     replicate_pretraining: bool = False
     prune_states: bool = False
     reference_strategy: str = "dual"
+    fanout: FanoutOptions = field(default_factory=FanoutOptions)
 
     def __post_init__(self) -> None:
         if not self.strategies or len(set(self.strategies)) != len(self.strategies):
