@@ -57,7 +57,10 @@ def test_a_merge_before_its_units_refuses_naming_the_unit(tmp_path):
     ]
     strategy_cfgs = {"fixed": compose_config("train", ["strategy=fixed"]).strategy}
     with hydra_job_config("train", overrides, tmp_path / "run") as cfg:
-        with pytest.raises(UnfinishedUnitError, match=r"replicate_0 and strategy 'fixed' did"):
+        with pytest.raises(
+            UnfinishedUnitError,
+            match=r"replicate 0, strategy 'fixed' \(6 runs, e.g. .*fixed_c1/k1\)",
+        ):
             run_protocol(cfg, tmp_path / "run", strategy_cfgs)
 
 

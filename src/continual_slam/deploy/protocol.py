@@ -426,6 +426,35 @@ def _by_stream(measured: Mapping[Stream, dict]) -> dict:
     return {format_stream(stream): values for stream, values in measured.items()}
 
 
+def _replicate_scenes(cfg: DictConfig, replicate: Replicate) -> tuple[dict, ProtocolStreams]:
+    """Replicate r's scene objects by name and the protocol's streams over them."""
+    protocol = cfg.protocol
+    scenes = {name: instantiate(scene_cfg) for name, scene_cfg in replicate.scene_cfgs.items()}
+    streams = protocol_streams(
+        str(protocol.pretraining),
+        list(protocol.adaptation_scenes),
+        list(protocol.retention_sequence),
+        {name: str(scene.environment) for name, scene in scenes.items()},
+    )
+    return scenes, streams
+
+
+def _unfinished_units(cfg: DictConfig, output_dir: Path) -> dict[tuple[int, str], list[Path]]:
+    """The fan-out units, (replicate, strategy), with a run in output_dir that is not finished,
+    and those runs' folders."""
+    unfinished: dict[tuple[int, str], list[Path]] = {}
+    for replicate in replicates(cfg):
+        scenes, streams = _replicate_scenes(cfg, replicate)
+        rep_cfg = replicate_config(cfg, replicate)
+        with_ablation = _with_ablation(cfg, replicate.index)
+        for variant, needed in _needed_streams(rep_cfg, streams, with_ablation).items():
+            for run in plan_runs(needed):
+                folder = _run_folder(output_dir / replicate.folder, variant, run)
+                if not _finished(folder, [scenes[name] for name in run.scenes]):
+                    unfinished.setdefault((replicate.index, variant.strategy), []).append(folder)
+    return unfinished
+
+
 def _run_replicate(
     cfg: DictConfig,
     replicate: Replicate,
@@ -441,17 +470,11 @@ def _run_replicate(
     depth-forgetting matrices of the longest stream (None without held-out scenes).
     deploy=False: every run must be finished (a fan-out's merge); only_strategy: a fan-out's
     unit, which runs that strategy's variants and returns no entry."""
-    protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
+    protocol = cfg.protocol
     rep_cfg = replicate_config(cfg, replicate)
     rep_dir = output_dir / replicate.folder
-    scenes = {name: instantiate(scene_cfg) for name, scene_cfg in replicate.scene_cfgs.items()}
+    scenes, streams = _replicate_scenes(cfg, replicate)
     environment_of = {name: str(scene.environment) for name, scene in scenes.items()}
-    streams = protocol_streams(
-        pretrain,
-        list(protocol.adaptation_scenes),
-        list(protocol.retention_sequence),
-        environment_of,
-    )
     weights = shared_weights
     if protocol.replicate_pretraining and wants_pretraining(rep_cfg):
         triplets, _ = build_pretraining_triplets(rep_cfg)
@@ -665,6 +688,15 @@ def _run_protocol(
     started = time.perf_counter()
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     all_replicates = replicates(cfg)
+    if not deploy and (unfinished := _unfinished_units(cfg, output_dir)):
+        units = "; ".join(
+            f"replicate {r}, strategy {s!r} ({len(runs)} runs, e.g. {runs[0]})"
+            for (r, s), runs in unfinished.items()
+        )
+        raise UnfinishedUnitError(
+            f"the fan-out in {output_dir} is not complete: {units}. Run the same fan-out "
+            "command again: it resumes the units that are not done, then merges"
+        )
     output_dir.mkdir(parents=True, exist_ok=True)
     loggers = build_loggers(cfg.get("logger"))
     for logger in loggers:
