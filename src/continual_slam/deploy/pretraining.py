@@ -28,7 +28,7 @@ from continual_slam.data.triplets import SceneTriplets
 from continual_slam.data.types import collate_triplets
 from continual_slam.deploy.build import build_networks, build_trainer
 from continual_slam.deploy.config_schema import pretraining_options
-from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY
+from continual_slam.deploy.pretraining_options import WEIGHTS_UNCHANGED_BY, PretrainingOptions
 from continual_slam.lit.pretrain import PretrainModule
 from continual_slam.networks.checkpoints import load_weights, save_weights
 from continual_slam.networks.state_dicts import torch_load
@@ -125,7 +125,7 @@ def pretrain_weights(
         Path(options.cache_dir).expanduser() if options.cache_dir else default_cache_dir()
     ) / f"{digest[:16]}.pt"
     if not options.cache:
-        return _pretrain(cfg, triplets, output_dir, loggers, digest, target, cache=None)
+        return _pretrain(cfg, options, triplets, output_dir, loggers, digest, target, cache=None)
     # one process pre-trains a cache entry; another run that needs it at the same time (a
     # sweep's or a protocol fan-out's parallel jobs) waits and then reads it from the cache
     with waiting_lock(cached.with_suffix(".lock"), f"the pre-training of {cached.name}"):
@@ -139,11 +139,12 @@ def pretrain_weights(
                 atomic_write_bytes(target, cached.read_bytes())
                 log.info("pre-trained weights from the cache %s", cached)
                 return target
-        return _pretrain(cfg, triplets, output_dir, loggers, digest, target, cache=cached)
+        return _pretrain(cfg, options, triplets, output_dir, loggers, digest, target, cache=cached)
 
 
 def _pretrain(
     cfg: DictConfig,
+    options: PretrainingOptions,
     triplets: SceneTriplets,
     output_dir: Path,
     loggers: list,
@@ -152,7 +153,6 @@ def _pretrain(
     cache: Path | None,
 ) -> Path:
     """Pre-train and write `target` (and `cache` unless None) with `digest` in the metadata."""
-    options = pretraining_options(cfg)
     steps = options.steps
     environment = getattr(triplets.scenes[0], "environment", "?")
     log.info("pre-training %d steps on %d %s triplets", steps, len(triplets), environment)

@@ -127,10 +127,7 @@ def validate_protocol_config(cfg: DictConfig, strategy_cfgs: Mapping[str, DictCo
         unknown = sorted(set(used) - names)
         if unknown:
             raise ValueError(f"{key} names {unknown}, not in protocol.scenes ({sorted(names)})")
-    ablation = protocol.ablation
-    rows = bool(ablation.update_cycles) or bool(ablation.adaptive_thresholds)
-    wanted = set(protocol.strategies) | ({str(ablation.strategy)} if rows else set())
-    missing = sorted(wanted - set(strategy_cfgs))
+    missing = sorted(set(protocol_strategies(cfg)) - set(strategy_cfgs))
     if missing:
         raise ValueError(f"no strategy config given for {missing}")
     replicates(cfg)  # refuses a replicate_scenes table that does not fit
@@ -257,11 +254,9 @@ def _execute(
     weights: Path | None,
     scenes: Mapping[str, object],
     kept_for: list[PlannedRun],
-    deploy: bool = True,
 ) -> tuple[dict[Stream, Path], list[dict]]:
-    """Run the planned runs in order (a finished one is only read; with deploy=False an
-    unfinished one is refused, naming its fan-out unit); returns each stream's scene folder and
-    a run record. scenes: the replicate's scene objects by name. With
+    """Run the planned runs in order (a finished one is only read); returns each stream's scene
+    folder and a run record. scenes: the replicate's scene objects by name. With
     protocol.prune_states, a run's state is deleted once no run of `kept_for` (the variant's
     runs in any call of the protocol) is left to continue from it."""
 
@@ -292,13 +287,6 @@ def _execute(
         started = time.perf_counter()
         if _finished(run_dir, scenes_of(run)):
             summary_path = run_dir / "summary.json"
-        elif not deploy:
-            raise UnfinishedUnitError(
-                f"{run_dir} is not finished: the fan-out's unit of {output_dir.name} and "
-                f"strategy {variant.strategy!r} did not complete (it failed or was stopped). "
-                "Run the same fan-out command again: it resumes the units that are not done, "
-                "then merges"
-            )
         else:
             _check_init_state(init_state, run_dir)
             summary_path = run_adaptation(run_cfg, run_dir)
@@ -462,14 +450,12 @@ def _run_replicate(
     output_dir: Path,
     shared_weights: Path | None,
     with_ablation: bool,
-    deploy: bool = True,
     only_strategy: str | None = None,
 ) -> tuple[ReplicateResult | None, list[dict], ProtocolStreams, dict[str, dict | None]]:
     """Every strategy over every needed stream of one replicate in output_dir/replicate_<r>;
     returns its protocol.json entry, its run records, its streams and each strategy's
     depth-forgetting matrices of the longest stream (None without held-out scenes).
-    deploy=False: every run must be finished (a fan-out's merge); only_strategy: a fan-out's
-    unit, which runs that strategy's variants and returns no entry."""
+    only_strategy: a fan-out's unit, which runs that strategy's variants and returns no entry."""
     protocol = cfg.protocol
     rep_cfg = replicate_config(cfg, replicate)
     rep_dir = output_dir / replicate.folder
@@ -491,7 +477,7 @@ def _run_replicate(
         kept_for = plan_runs(_streams_kept_for(rep_cfg, streams, variant) + needed)
         runs = plan_runs(needed)
         scene_dirs, run_records = _execute(
-            rep_cfg, strategy_cfgs, variant, runs, rep_dir, weights, scenes, kept_for, deploy
+            rep_cfg, strategy_cfgs, variant, runs, rep_dir, weights, scenes, kept_for
         )
         records += [{"replicate": replicate.index, **record} for record in run_records]
         errors[variant] = {
@@ -612,7 +598,7 @@ def run_protocol(
     if fanout.replicate is not None:  # a unit: each of its runs locks its own run folder
         return _run_unit(cfg, Path(output_dir), strategy_cfgs)
     with run_folder_lock(output_dir):
-        return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command, deploy=not fanout.merge)
+        return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command, merge=fanout.merge)
 
 
 def protocol_strategies(cfg: DictConfig) -> list[str]:
@@ -638,7 +624,7 @@ def _shared_weights(cfg: DictConfig, output_dir: Path) -> Path | None:
 def _with_ablation(cfg: DictConfig, replicate_index: int) -> bool:
     """Whether replicate `replicate_index` runs Table 5 (protocol.ablation.replicates)."""
     count = cfg.protocol.ablation.replicates
-    count = len(replicates(cfg)) if count is None else int(count)
+    count = int(cfg.protocol.replicates) if count is None else int(count)
     return bool(_ablation_variants(cfg)) and replicate_index < count
 
 
@@ -683,12 +669,13 @@ def _run_protocol(
     output_dir: Path,
     strategy_cfgs: Mapping[str, DictConfig],
     command: str | None,
-    deploy: bool,
+    merge: bool,
 ) -> Path:
     started = time.perf_counter()
     protocol, pretrain = cfg.protocol, str(cfg.protocol.pretraining)
     all_replicates = replicates(cfg)
-    if not deploy and (unfinished := _unfinished_units(cfg, output_dir)):
+    # a fan-out's merge deploys nothing: every unit's runs must be finished
+    if merge and (unfinished := _unfinished_units(cfg, output_dir)):
         units = "; ".join(
             f"replicate {r}, strategy {s!r} ({len(runs)} runs, e.g. {runs[0]})"
             for (r, s), runs in unfinished.items()
@@ -713,7 +700,6 @@ def _run_protocol(
             output_dir,
             weights,
             _with_ablation(cfg, replicate.index),
-            deploy=deploy,
         )
         if streams is not None and rep_streams != streams:
             raise ValueError(
