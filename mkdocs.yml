@@ -56,6 +56,7 @@ nav:
   - Glossary: glossary.md
   - Datasets: datasets.md
   - Live use: live.md
+  - The viewer: viewer.md
   - Strategies and buffers: strategies-and-buffers.md
   - Extending:
       - extending/index.md

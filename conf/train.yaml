@@ -35,12 +35,19 @@ outputs:
   video: false              # per scene overlay.mp4: input, depth and the path so far, one video
                             # frame per used frame (its frames are files until the scene ends,
                             # so a killed run keeps them; continual_slam.evaluation.overlay)
+  frames: true              # per scene frames/: each used frame's input and depth as small
+                            # JPEGs, shown by `cslam view <run folder>` beside the 3D scene
   figures: true             # per scene trajectory.png, diagnostics.png and map.png, per run
                             # summary.png and depth_forgetting.png;
                             # false leaves them out (long sweeps), not the files they show
   keep_state: true          # false: remove state/ (the networks, optimisers and replay buffer,
                             # the largest part of a run folder) once the run has finished; an
                             # interrupted run keeps it and resumes; a finished one cannot go on
+
+viewer:                     # the live viewer in the browser (docs/viewer.md): the path, the
+  enabled: false            # keyframes, the map and the loops shown as frames arrive; never
+  host: 127.0.0.1           # stops the run (a port in use takes the next free one, a failure
+  port: 8080                # warns once); afterwards: cslam view <run folder>
 
 evaluation:
   depth:                    # the depth against the scenes' ground truth (where they have it):

@@ -1,7 +1,8 @@
 """The live session's per-step overhead over the batch job's step, on the same toy frames.
 
     python scripts/benchmark_session.py --strategy dual --height 96 --width 320 --cycles 5 \
-        --frames 8 --warmup 2 --repeats 2 [--json] [--table DIR]
+        --frames 8 --warmup 2 --repeats 2 [--viewer [--client socket|browser]] [--json] \
+        [--table DIR]
 
 The batch job's time per adapted frame is the interval between the ends of consecutive
 training steps inside its Trainer (the step, Lightning's work around it and reading the next
@@ -12,6 +13,13 @@ from the same seeded weights; the runs alternate (batch, session, batch, ...) in
 so a change of the machine's load hits both alike. Prints the medians over the timed adapted
 frames, their ratio and the load average; `--table DIR` also writes DIR/table.json for the docs
 (`cslam results render`). What the runs print goes to stderr.
+
+`--viewer` adds a third path, the session with the live viewer on (`viewer.live.LiveViewer`,
+what `viewer.enabled=true` builds), and its overhead over the plain session, with no page open
+or with a client connected throughout: `--client socket` receives every message the viewer
+sends, as a browser on another machine (the server's whole cost, no rendering here); `--client
+browser` is a headless Chromium (`scripts/browser.py`) on this machine, whose software WebGL
+rendering shares the step's cores.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import os
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -68,8 +77,66 @@ def _batch_seconds(args: argparse.Namespace, scene: ToyScene) -> list[float]:
     return timer.seconds[args.warmup :]
 
 
-def _session_seconds(args: argparse.Namespace, scene: ToyScene, run_dir: Path) -> list[float]:
-    session = ContinualSLAM(_deployment(args), run_dir)
+def _session_seconds(
+    args: argparse.Namespace, scene: ToyScene, run_dir: Path, viewer: bool = False
+) -> list[float]:
+    deployment = _deployment(args)
+    if not viewer:
+        return _stepped_session(args, scene, run_dir, deployment)
+    from continual_slam.viewer.live import LiveViewer
+
+    deployment.viewer = LiveViewer(port=0)
+    if args.client == "none":
+        return _stepped_session(args, scene, run_dir, deployment)
+    with _client(args.client, deployment.viewer):
+        return _stepped_session(args, scene, run_dir, deployment)
+
+
+@contextlib.contextmanager
+def _client(kind: str, viewer):
+    """A page on `viewer` (a LiveViewer) while the block runs: a headless Chromium, or a
+    websocket that receives (and drops) every message."""
+    url = viewer.url
+    if kind == "browser":
+        from browser import chromium_page
+
+        with chromium_page(url):
+            deadline = time.monotonic() + 60
+            while not viewer.server.get_clients():  # the page has loaded and reported in
+                if time.monotonic() > deadline:
+                    raise TimeoutError("Chromium did not connect to the viewer within 60 s")
+                time.sleep(0.1)
+            yield
+        return
+    import viser
+    from websockets.sync.client import connect
+
+    socket = connect(url.replace("http://", "ws://"), subprotocols=[f"viser-v{viser.__version__}"])
+    stop = threading.Event()
+
+    def receive() -> None:
+        while not stop.is_set():
+            try:
+                socket.recv(timeout=0.5)
+            except TimeoutError:
+                continue
+            except Exception:  # the server stopped
+                return
+
+    thread = threading.Thread(target=receive, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        socket.close()
+
+
+def _stepped_session(
+    args: argparse.Namespace, scene: ToyScene, run_dir: Path, deployment: Deployment
+) -> list[float]:
+    session = ContinualSLAM(deployment, run_dir)
     session.start_scene(scene.environment, np.asarray(scene.K), (args.height, args.width))
     seconds = []
     for index in range(len(scene)):
@@ -91,6 +158,10 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=8, help="timed adapted frames per run")
     parser.add_argument("--warmup", type=int, default=2, help="adapted frames not timed")
     parser.add_argument("--repeats", type=int, default=2, help="alternating runs of each")
+    parser.add_argument("--viewer", action="store_true", help="also the session with the viewer")
+    parser.add_argument(
+        "--client", choices=["none", "socket", "browser"], default="none", help="on the viewer"
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--table", type=Path, help="also write DIR/table.json for the docs")
     args = parser.parse_args()
@@ -100,7 +171,7 @@ def main() -> None:
     scene = ToyScene(
         num_frames=2 + args.warmup + args.frames, height=args.height, width=args.width, seed=0
     )
-    batch, session = [], []
+    batch, session, viewed = [], [], []
     with (
         tempfile.TemporaryDirectory(prefix="cslam-session-bench-") as tmp,
         contextlib.redirect_stdout(sys.stderr),
@@ -108,6 +179,8 @@ def main() -> None:
         for repeat in range(args.repeats):
             batch += _batch_seconds(args, scene)
             session += _session_seconds(args, scene, Path(tmp) / f"run_{repeat}")
+            if args.viewer:
+                viewed += _session_seconds(args, scene, Path(tmp) / f"viewed_{repeat}", True)
     report = {
         "strategy": args.strategy,
         "height": args.height,
@@ -118,6 +191,15 @@ def main() -> None:
         "batch_seconds_per_frame": statistics.median(batch),
         "session_seconds_per_frame": statistics.median(session),
         "overhead": statistics.median(session) / statistics.median(batch) - 1,
+        **(
+            {
+                "viewer_client": args.client,
+                "viewer_seconds_per_frame": statistics.median(viewed),
+                "viewer_overhead": statistics.median(viewed) / statistics.median(session) - 1,
+            }
+            if viewed
+            else {}
+        ),
         "load_average": os.getloadavg(),
     }
     if args.table is not None:
@@ -133,25 +215,34 @@ def main() -> None:
         f"{100 * report['overhead']:+.1f} % over {len(batch)} frames each "
         f"(load {report['load_average'][0]:.2f})"
     )
+    if viewed:
+        print(
+            f"with the live viewer (client: {args.client}): "
+            f"{report['viewer_seconds_per_frame']:.3f} s/frame, "
+            f"{100 * report['viewer_overhead']:+.1f} % over the session"
+        )
 
 
 def _table(report: dict) -> dict:
     """The report as a table.json table: seconds per adapted frame of each path."""
+    rows = [
+        [
+            "batch job (the Trainer's loop of train.py)",
+            report["batch_seconds_per_frame"],
+            report["timed_frames"],
+        ],
+        [
+            "live session (ContinualSLAM.step())",
+            report["session_seconds_per_frame"],
+            report["timed_frames"],
+        ],
+    ]
+    if "viewer_overhead" in report:
+        rows.append(_viewer_row(report))
     return {
         "title": "Live session against the batch job: seconds per adapted frame",
         "columns": ["Path", "s/frame (median)", "Frames timed"],
-        "rows": [
-            [
-                "batch job (the Trainer's loop of train.py)",
-                report["batch_seconds_per_frame"],
-                report["timed_frames"],
-            ],
-            [
-                "live session (ContinualSLAM.step())",
-                report["session_seconds_per_frame"],
-                report["timed_frames"],
-            ],
-        ],
+        "rows": rows,
         "formats": {"1": ".3f", "2": "d"},
         "notes": [
             f"Session overhead {100 * report['overhead']:+.1f} %. One sitting, the two paths "
@@ -160,6 +251,20 @@ def _table(report: dict) -> dict:
             f"{report['threads']} threads, load average {report['load_average'][0]:.2f} at the end."
         ],
     }
+
+
+def _viewer_row(report: dict) -> list:
+    client = {
+        "none": "no page open",
+        "socket": "a client receiving every message",
+        "browser": "a headless Chromium on the same cores",
+    }[report["viewer_client"]]
+    return [
+        f"live session with the viewer (viewer.enabled=true, {client}; "
+        f"{100 * report['viewer_overhead']:+.1f} % over the session)",
+        report["viewer_seconds_per_frame"],
+        report["timed_frames"],
+    ]
 
 
 if __name__ == "__main__":

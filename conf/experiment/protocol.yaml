@@ -22,6 +22,9 @@ defaults:
 pretraining:                # c: 1000 steps; the first 300 without the auto-mask (from random
   steps: 1000               # weights it otherwise hides almost every pixel and the networks
   automask_warmup_steps: 300  # escape to infinite depth with a constant pose)
+outputs:
+  frames: false             # hundreds of runs: no per-frame pictures (cslam view still shows
+                            # every run's paths)
 stream:
   num_frames: 100            # 31-40 m per scene
   height: 32

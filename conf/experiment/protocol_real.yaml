@@ -17,6 +17,8 @@ defaults:
   - /protocol: base          # typed: continual_slam.deploy.protocol_options.ProtocolOptions
   - override /slam: odometry  # the tables measure the odometry, as the paper's, without loops
   - override /hydra/sweeper: protocol_units  # -m: one job per unit (cli/fanout.py)
+outputs:
+  frames: false             # many runs: no per-frame pictures (cslam view shows the paths)
 data_roots:
   kitti: ???
   kitti_raw: null

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import cv2
 import pytest
@@ -15,7 +16,8 @@ from continual_slam.deploy.adapt import run_adaptation
 OVERRIDES = ["stream=single", "logger=none", "adaptation.update_cycles=2"]
 
 
-def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
+def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys, caplog):
+    caplog.set_level(logging.INFO, logger="continual_slam.viewer.live")
     video = write_toy_video(tmp_path / "video")
     status = main(
         [
@@ -27,10 +29,12 @@ def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
             "--height", "32", "--width", "64",
             "--environment", "mine", "--name", "drive",
             "--out", str(tmp_path / "live"),
-            *OVERRIDES, "outputs.video=true",
+            "--viewer",
+            *OVERRIDES, "outputs.video=true", "viewer.port=0",
         ]
     )  # fmt: skip
     assert status == 0
+    assert "live viewer on http://127.0.0.1:" in caplog.text  # and it changed no result below
     printed = capsys.readouterr().out
     assert "8 frames" in printed and "used" in printed and "ATE" in printed
 
@@ -50,7 +54,10 @@ def test_cslam_live_on_a_video_equals_train_py_on_it(tmp_path, capsys):
     )
     run_adaptation(cfg, tmp_path / "batch")
     scene = "scenes/00_mine_drive"
-    for name in ("trajectory.txt", "frame_indices.txt", "ground_truth.txt"):
+    pictures = sorted(p.name for p in (tmp_path / "batch" / scene / "frames").iterdir())
+    assert len(pictures) > 8  # every used frame's image, and the depth maps
+    for name in ("trajectory.txt", "frame_indices.txt", "ground_truth.txt", *pictures):
+        name = name if name.endswith(".txt") else f"frames/{name}"
         live = (tmp_path / "live" / scene / name).read_bytes()
         assert live == (tmp_path / "batch" / scene / name).read_bytes(), name
     live_metrics = json.loads((tmp_path / "live" / scene / "metrics.json").read_text())

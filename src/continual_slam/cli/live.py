@@ -47,6 +47,11 @@ def add_live_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--environment", default="own_camera", help="the domain label")
     parser.add_argument("--name", help="the scene's name (default live_NN)")
     parser.add_argument("--out", type=Path, help="run folder (default outputs/live/<time>)")
+    parser.add_argument(
+        "--viewer",
+        action="store_true",
+        help="draw the scene in the browser as it runs (viewer.enabled=true; viewer.port=P)",
+    )
     parser.add_argument("overrides", nargs="*", help="train.py overrides, e.g. strategy=expert")
     parser.set_defaults(handler=run_live_command)
 
@@ -75,7 +80,8 @@ def run_live_command(args: argparse.Namespace) -> int:
         return report_error(error)
     from continual_slam.deploy.session import ContinualSLAM
 
-    session = ContinualSLAM.from_config(args.overrides, output_dir=out)
+    overrides = [*args.overrides, *(["viewer.enabled=true"] if args.viewer else [])]
+    session = ContinualSLAM.from_config(overrides, output_dir=out)
     try:
         metrics = run_live(
             session,

@@ -11,6 +11,7 @@ from continual_slam.cli.eval import add_eval_parser
 from continual_slam.cli.live import add_live_parser
 from continual_slam.cli.results import add_results_parser
 from continual_slam.cli.synth import add_synth_parser
+from continual_slam.cli.view import add_view_parser
 from continual_slam.errors import UserError
 from continual_slam.registry import REGISTRIES
 
@@ -51,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_eval_parser(commands)
     add_results_parser(commands)
     add_live_parser(commands)
+    add_view_parser(commands)
     return parser
 
 

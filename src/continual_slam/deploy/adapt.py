@@ -106,17 +106,21 @@ def _run_adaptation(cfg: DictConfig, output_dir: Path, command: str | None) -> P
     check_fingerprint(output_dir / "state", fingerprint, force_resume)
     deployment = deployment_from_config(cfg, output_dir)
     init_state = cfg.get("init_state")
-    summary_path = run_stream(
-        deployment,
-        ConfiguredScenes(cfg.stream.scenes),
-        output_dir,
-        command=command,
-        init_state=Path(str(init_state)) if init_state else None,
-        started_at=started_at,
-        heldout_scenes=ConfiguredScenes(cfg.stream.get("heldout_scenes") or []),
-        fingerprint=fingerprint,
-        force_resume=force_resume,
-    )
+    try:
+        summary_path = run_stream(
+            deployment,
+            ConfiguredScenes(cfg.stream.scenes),
+            output_dir,
+            command=command,
+            init_state=Path(str(init_state)) if init_state else None,
+            started_at=started_at,
+            heldout_scenes=ConfiguredScenes(cfg.stream.get("heldout_scenes") or []),
+            fingerprint=fingerprint,
+            force_resume=force_resume,
+        )
+    finally:
+        if deployment.viewer is not None:
+            deployment.viewer.close()
     check_pipeline(summary_path, cfg.get("checks") or {})
     if not OmegaConf.select(cfg, "outputs.keep_state", default=True):
         shutil.rmtree(output_dir / "state", ignore_errors=True)
@@ -201,9 +205,21 @@ def deployment_from_config(cfg: DictConfig, output_dir: Path) -> Deployment:
         device=trainer_device(cfg.trainer),
         start_step=start_step,
         overlay_video=bool(cfg.outputs.video),
+        frame_images=bool(OmegaConf.select(cfg, "outputs.frames", default=False)),
+        viewer=live_viewer(cfg),
         figures=bool(cfg.outputs.figures),
         depth=DepthEvaluation(**OmegaConf.to_container(cfg.evaluation.depth, resolve=True)),
     )
+
+
+def live_viewer(cfg: DictConfig):
+    """The live viewer of `cfg.viewer` (`enabled`, `host`, `port`), None when not enabled; viser
+    is imported only then."""
+    if not OmegaConf.select(cfg, "viewer.enabled", default=False):
+        return None
+    from continual_slam.viewer.live import LiveViewer
+
+    return LiveViewer(host=str(cfg.viewer.host), port=int(cfg.viewer.port))
 
 
 class ConfiguredScenes(Sequence):

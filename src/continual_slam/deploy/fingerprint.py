@@ -24,6 +24,7 @@ NEUTRAL_KEYS = frozenset(
     {
         "logger",
         "outputs",
+        "viewer",
         "checks",
         "resume",
         "protocol",  # the protocol's own bookkeeping; each of its runs has its settings elsewhere

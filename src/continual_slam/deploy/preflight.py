@@ -35,6 +35,7 @@ TRAIN_KEYS = frozenset(
         "resume",
         "checks",
         "outputs",
+        "viewer",
         "evaluation",
         "pretraining",
         "dataset",

@@ -38,7 +38,7 @@ from continual_slam.deploy.stream import (
     SceneEnd,
     apply_memory_options,
     finish_scene,
-    overlay_observers,
+    frame_observers,
     remove_interrupted_writes,
     restore_run_state,
     scene_adaptation,
@@ -280,7 +280,7 @@ class ContinualSLAM:
             self.deployment,
             info,
             logger_step=self.progress.logger_step,
-            observers=overlay_observers(  # the overlay frame is written before step() returns
+            observers=frame_observers(  # the overlay frame is written before step() returns
                 self.deployment,
                 self.output_dir / "scenes" / scene_folder_name(index, self._scene),
                 self._scene,
@@ -375,6 +375,8 @@ class ContinualSLAM:
                 logger.finalize("success")
         finally:
             self._closed = True
+            if self.deployment.viewer is not None:
+                self.deployment.viewer.close()
             release_run_folder(self.output_dir)
 
     def _check_open(self) -> None:

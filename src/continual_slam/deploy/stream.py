@@ -19,6 +19,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import lightning as L
 from lightning.pytorch.callbacks import Callback
@@ -38,6 +39,7 @@ from continual_slam.deploy.depth_evaluation import (
     load_heldout_frames,
     scene_depth_scorer,
 )
+from continual_slam.deploy.frame_image_recorder import FrameImageRecorder
 from continual_slam.deploy.outputs import RunWriter
 from continual_slam.deploy.overlay_recorder import OverlayRecorder
 from continual_slam.lit.online import OnlineAdaptationModule
@@ -63,6 +65,9 @@ from continual_slam.run_state import (
 from continual_slam.slam.base import SlamBackend
 from continual_slam.strategies import ContinualStrategy, SceneInfo
 
+if TYPE_CHECKING:  # viser is imported only when a run shows the live viewer
+    from continual_slam.viewer.live import LiveViewer
+
 log = logging.getLogger(__name__)
 
 TrainerFactory = Callable[[str], L.Trainer]
@@ -85,6 +90,10 @@ class Deployment:
     - `start_step`: the loggers' step before the first frame (e.g. the pre-training steps).
     - `overlay_video`: write each scene's overlay.mp4 (input, depth, path so far;
       `continual_slam.evaluation.overlay`).
+    - `frame_images`: write each used frame's input and depth picture under the scene's
+      frames/, for `cslam view` (`continual_slam.evaluation.frame_images`).
+    - `viewer`: a live viewer (`continual_slam.viewer.live.LiveViewer`) that draws each scene
+      as its frames arrive, or None.
     - `figures`: draw each scene's trajectory.png, diagnostics.png and map.png and the run's
       summary.png and depth_forgetting.png (`outputs.RunWriter`).
     - `depth`: how depth is scored against the scenes' ground truth, per frame and on
@@ -101,6 +110,8 @@ class Deployment:
     device: str = "cpu"
     start_step: int = 0
     overlay_video: bool = False
+    frame_images: bool = False
+    viewer: LiveViewer | None = None
     figures: bool = True
     depth: DepthEvaluation = field(default_factory=DepthEvaluation)
 
@@ -129,11 +140,18 @@ def cpu_trainer(
     return make
 
 
-def overlay_observers(deployment: Deployment, scene_folder: Path, scene) -> list[FrameObserver]:
-    """The OverlayRecorder of a scene when the deployment writes overlay videos, else none."""
-    if not deployment.overlay_video:
-        return []
-    return [OverlayRecorder(scene_folder, getattr(scene, "ground_truth_T_world_cam", None))]
+def frame_observers(deployment: Deployment, scene_folder: Path, scene) -> list[FrameObserver]:
+    """A scene's frame observers: the OverlayRecorder when the deployment writes overlay
+    videos, the FrameImageRecorder when it writes frame pictures, the live viewer's."""
+    observers: list[FrameObserver] = []
+    if deployment.overlay_video:
+        truth = getattr(scene, "ground_truth_T_world_cam", None)
+        observers.append(OverlayRecorder(scene_folder, truth))
+    if deployment.frame_images:
+        observers.append(FrameImageRecorder(scene_folder))
+    if deployment.viewer is not None:
+        observers.append(deployment.viewer.observer(Path(scene_folder).name))
+    return observers
 
 
 def scene_folder_name(index: int, scene) -> str:
@@ -295,7 +313,7 @@ def _run_stream(
             logger_step=progress.logger_step,
             resume=resume,
             on_checkpoint=save_checkpoint if options.checkpoint_every_frames else None,
-            observers=overlay_observers(deployment, output_dir / "scenes" / folder_name, scene),
+            observers=frame_observers(deployment, output_dir / "scenes" / folder_name, scene),
         )
 
         def summarise(folder_name=folder_name, scene=scene) -> None:

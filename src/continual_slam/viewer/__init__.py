@@ -1,0 +1,1 @@
+"""The viewer in the browser, on viser: `cslam view RUN` and the live viewer (docs/viewer.md)."""
