@@ -245,7 +245,7 @@ def _table(report: dict) -> dict:
         "rows": rows,
         "formats": {"1": ".3f", "2": "d"},
         "notes": [
-            f"Session overhead {100 * report['overhead']:+.1f} %. One sitting, the two paths "
+            f"Session overhead {100 * report['overhead']:+.1f} %. One sitting, the paths "
             f"alternating in one process: {report['strategy']}, "
             f"{report['height']}x{report['width']}, c = {report['cycles']}, "
             f"{report['threads']} threads, load average {report['load_average'][0]:.2f} at the end."
