@@ -10,10 +10,14 @@ import subprocess
 import sys
 
 import pytest
+import viser
 from tests.testing.configs import compose_config
 
 from continual_slam.deploy.validation import validate_adaptation_config
 from continual_slam.slam.dense_map import read_ply
+from continual_slam.viewer import drawing
+from continual_slam.viewer.run_folder import load_scene
+from continual_slam.viewer.scene_view import SceneView
 
 LOOP_SCENE = "02_smoke_loop_smoke_loop_00"
 UNACTIONABLE = (  # continual_slam.deploy.console and deploy.wandb_logger remove these
@@ -55,6 +59,16 @@ def test_smoke_slam_accepts_its_loop_writes_a_map_and_keeps_the_console_quiet(re
             assert loop["frame_later"] >= 68 and loop["frame_earlier"] <= 15, loop
     points, _ = read_ply(folder / "map.ply")
     assert len(points) == metrics["map_points"] > 0
+    # what cslam view shows of it: every used frame's picture, the map, the accepted loops
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        view = SceneView(server.scene, load_scene(folder))
+        assert sorted(view.data.images) == list(view.data.frame_indices)
+        assert len(server.scene.get_handle_by_name(drawing.NODE_MAP).points) == len(points)
+        accepted = server.scene.get_handle_by_name(drawing.NODE_LOOPS_ACCEPTED).points
+        assert len(accepted) == metrics["loops_accepted"]
+    finally:
+        server.stop()
     console = result.stdout + result.stderr
     assert f"scene 3/3 {LOOP_SCENE}:" in console and "pre-training on cityscapes_like" in console
     shown = [notice for notice in UNACTIONABLE if notice in console]
