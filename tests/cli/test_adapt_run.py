@@ -108,8 +108,15 @@ def test_killed_run_resumes_with_the_same_final_state(
     with pytest.raises(_Killed):
         run_adaptation(_config_with_heldout_depth(), interrupted)
     monkeypatch.undo()
+    first_call = json.loads((interrupted / "summary.json").read_text())  # the killed call's
     resumed_summary = run_adaptation(_config_with_heldout_depth(), interrupted)
-    assert len(json.loads(resumed_summary.read_text())["scenes"]) == 2
+    summary = json.loads(resumed_summary.read_text())
+    assert len(summary["scenes"]) == 2
+    # the run's time counts the killed call's (up to its last summary) and the resumed one's
+    assert first_call["compute_seconds"] == first_call["wall_seconds"] > 0
+    assert summary["compute_seconds"] == pytest.approx(
+        first_call["compute_seconds"] + summary["wall_seconds"]
+    )
     full_state, _ = load_run_state(uninterrupted / "state")
     resumed_state, progress = load_run_state(interrupted / "state")
     assert progress.completed_scenes == ["00_env0_toy_00", "01_env1_toy_01"]

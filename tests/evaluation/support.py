@@ -31,6 +31,8 @@ def protocol_content(**fields) -> dict:
         "config": {},
         "summary": {"scores": {}, "paired_differences": {}},
         "wall_seconds": 1.0,
+        "pretraining_seconds": 0.5,
+        "compute_seconds": 3.0,
     }
     unknown = set(fields) - set(content)
     assert not unknown, f"not a protocol.json key: {unknown}"

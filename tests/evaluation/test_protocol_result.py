@@ -20,7 +20,7 @@ COMMITTED = sorted(RESULTS.glob("*/protocol.json"))
 @pytest.mark.parametrize("path", COMMITTED, ids=[p.parent.name for p in COMMITTED])
 def test_every_committed_protocol_json_reads_and_writes_back_the_same_content(path, tmp_path):
     result = ProtocolResult.read(path)
-    assert result.format == PROTOCOL_FORMAT and result.replicates
+    assert result.format in (2, PROTOCOL_FORMAT) and result.replicates
     result.write(tmp_path / "protocol.json")
     # files from before the depth-forgetting section read it as None
     original = {"depth_forgetting": None, **json.loads(path.read_text())}
@@ -31,6 +31,18 @@ def _written(tmp_path: Path, content) -> Path:
     path = tmp_path / "protocol.json"
     path.write_text(json.dumps(content))
     return path
+
+
+def test_format_2_reads_without_the_whole_runs_time_and_writes_back_as_format_2(tmp_path):
+    content = protocol_content(format=2)
+    for key in ("pretraining_seconds", "compute_seconds"):
+        del content[key]
+    result = ProtocolResult.read(_written(tmp_path, content))
+    assert result.compute_seconds is None and result.pretraining_seconds is None
+    result.write(tmp_path / "again.json")
+    assert json.loads((tmp_path / "again.json").read_text()) == content
+    with pytest.raises(InputFileError, match=r"format 2 has no compute_seconds"):
+        ProtocolResult.read(_written(tmp_path, {**content, "compute_seconds": 1.0}))
 
 
 def test_another_schema_version_is_refused_naming_the_file(tmp_path):

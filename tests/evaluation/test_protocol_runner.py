@@ -3,6 +3,7 @@ outputs, statistics, logging."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 from pathlib import Path
@@ -17,6 +18,7 @@ from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
 from continual_slam.deploy import protocol as runner
+from continual_slam.deploy.pretraining import pretraining_seconds
 from continual_slam.deploy.protocol import run_protocol
 from continual_slam.evaluation.continual_metrics import continual_scores
 from continual_slam.evaluation.depth_forgetting import backward_transfer, forward_transfer
@@ -38,7 +40,7 @@ TINY = [
     "logger=none",
     "dataset=toy",
     "stream=single",
-    "dataset.num_frames=5",
+    "dataset.num_frames=4",  # two adapted triplets per scene
     "dataset.height=32",
     "dataset.width=64",
     "adaptation.update_cycles=1",
@@ -86,6 +88,18 @@ def _config(tmp_path: Path):
     return cfg
 
 
+@contextlib.contextmanager
+def one_thread():
+    """One intra-op thread while the block runs (the pre-training's cache key holds the count:
+    a call at another one would pre-train again)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="module")
 def protocol_run(tmp_path_factory):
     """(config, protocol.json's path, its content, the W&B logger mock, the environments that
@@ -99,13 +113,8 @@ def protocol_run(tmp_path_factory):
     # one intra-op thread, as the protocol runs (docs/protocol.md): at 32x64 a second one only
     # waits, and with the other core busy (pytest -n 2) a DepthNet forward of three images took
     # 1.4 s with two threads and 0.03 s with one
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        with mock.patch.object(runner, "build_loggers", return_value=[wandb]):
-            path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
-    finally:
-        torch.set_num_threads(threads)
+    with one_thread(), mock.patch.object(runner, "build_loggers", return_value=[wandb]):
+        path = run_protocol(cfg, tmp_path / "run", strategy_cfgs)
     folder = path.parent / "replicate_0" / "runs" / "dual_c1"
     seen = {
         name: load_run_state(folder / name / "state")[0]["seen_environments"]
@@ -333,11 +342,24 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene_and_prun
     # state goes, as no run is left to continue from one, and the runs still count as finished
     with open_dict(cfg):
         cfg.protocol.prune_states = True
-    with mock.patch.object(runner, "run_adaptation", side_effect=AssertionError("deployed")):
+    # the whole run's time, from its files (the module's other tests add runs to the folder)
+    compute_before = pretraining_seconds(path.parent) + sum(
+        json.loads((Path(r["run_dir"]) / "summary.json").read_text())["compute_seconds"]
+        for r in result["runs"]
+    )
+    with (
+        one_thread(),
+        mock.patch.object(runner, "run_adaptation", side_effect=AssertionError("deployed")),
+    ):
         again = json.loads(run_protocol(cfg, path.parent, strategy_cfgs).read_text())
     assert {p: p.stat().st_mtime_ns for p in written} == written
     assert [r["errors"] for r in again["replicates"]] == [r["errors"] for r in result["replicates"]]
     assert again["summary"] == result["summary"]
+    # the whole run's time is the first call's work, read back from the run folders: the
+    # second call, which only read them, adds nothing but its own wall time beside it
+    assert again["compute_seconds"] == pytest.approx(compute_before)
+    assert again["wall_seconds"] < again["compute_seconds"]
+    assert 0 < result["pretraining_seconds"] < result["compute_seconds"]
     assert not any(state.exists() for state in states)
     assert all((state.parent / "progress.json").is_file() for state in states)
     # a stream added later that continues from a pruned state is refused, naming the file

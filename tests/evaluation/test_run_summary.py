@@ -53,6 +53,7 @@ def _run_folder(tmp_path: Path) -> Path:
         "git": {"commit": "fedcba9876543210fedcba9876543210fedcba98", "dirty": False},
         "command": "python train.py",
         "wall_seconds": 600.0,
+        "compute_seconds": 600.0,
     }
     (run / "summary.json").write_text(json.dumps(summary))
     return run

@@ -64,6 +64,9 @@ class RunWriter:
         saved = json.loads(path.read_text()) if path.exists() and resuming else {}
         kept = {"start", *completed_scenes}
         #: the depth-forgetting rows so far (`DepthForgetting.rows`), for a resume
+        #: the earlier calls' time on this run, from their summary.json (`compute_seconds`, or
+        #: one call's `wall_seconds` in a file written before it was kept)
+        self.earlier_seconds = float(saved.get("compute_seconds", saved.get("wall_seconds")) or 0)
         self.depth_forgetting_rows: list[dict] = [
             row
             for row in (saved.get("depth_forgetting") or {}).get("rows", [])
@@ -101,12 +104,15 @@ class RunWriter:
         self, command: str | None, wall_seconds: float, forgetting: DepthForgetting | None = None
     ) -> Path:
         """summary.json: the scene rows and where they came from (git revision, the command
-        line, the wall time of this call), and the depth-forgetting report when tracked."""
+        line, the wall time of this call, and `compute_seconds`: that of every call on the run
+        so far, a resumed run's earlier calls up to their last summary included), and the
+        depth-forgetting report when tracked."""
         content = {
             "scenes": self.summary,
             "git": git_revision(),
             "command": command,
             "wall_seconds": wall_seconds,
+            "compute_seconds": self.earlier_seconds + wall_seconds,
         }
         if forgetting is not None:
             content["depth_forgetting"] = forgetting.report()

@@ -107,6 +107,20 @@ def pretraining_digest(cfg: DictConfig) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: beside a run's pre-trained weights: how long the training took ({"digest", "global_step",
+#: "seconds"}), written where it trained (weights taken from the cache come without one)
+PRETRAINING_RECORD = "pretraining.json"
+
+
+def pretraining_seconds(folder: Path) -> float:
+    """The training time of every pre-training this folder ran, at any depth (a protocol's
+    shared one and its replicates' own); 0 where the weights all came from the cache."""
+    return sum(
+        float(json.loads(path.read_text()).get("seconds") or 0.0)
+        for path in sorted(Path(folder).rglob(PRETRAINING_RECORD))
+    )
+
+
 def pretrain_weights(
     cfg: DictConfig, triplets: SceneTriplets, output_dir: Path, loggers: list
 ) -> Path:
@@ -189,7 +203,8 @@ def _pretrain(
     )
     started = time.perf_counter()
     trainer.fit(module, train_dataloaders=loader)
-    log.info("pre-trained %d steps in %.0f s", trainer.global_step, time.perf_counter() - started)
+    seconds = time.perf_counter() - started
+    log.info("pre-trained %d steps in %.0f s", trainer.global_step, seconds)
     metadata = {
         "stage": "pretrain",
         "environment": environment,
@@ -198,6 +213,8 @@ def _pretrain(
         "digest": digest,
     }
     save_weights(target, depth_net, pose_net, metadata=metadata)
+    record = {"digest": digest, "global_step": trainer.global_step, "seconds": seconds}
+    atomic_write_bytes(target.parent / PRETRAINING_RECORD, (json.dumps(record) + "\n").encode())
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         save_weights(cache, depth_net, pose_net, metadata=metadata)

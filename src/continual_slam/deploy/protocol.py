@@ -35,6 +35,7 @@ from continual_slam.deploy.config_schema import pretraining_options, protocol_op
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     pretrain_weights,
+    pretraining_seconds,
     wants_pretraining,
 )
 from continual_slam.deploy.stream import scene_folder_name
@@ -290,7 +291,8 @@ def _execute(
         else:
             _check_init_state(init_state, run_dir)
             summary_path = run_adaptation(run_cfg, run_dir)
-        rows = json.loads(summary_path.read_text())["scenes"]
+        summary = json.loads(summary_path.read_text())
+        rows = summary["scenes"]
         for stream, row in zip(run.streams, rows, strict=True):
             scene_dirs[stream] = run_dir / "scenes" / row["scene"]
         run_dirs[run.end] = run_dir
@@ -308,6 +310,9 @@ def _execute(
                 "init_state": None if init_state is None else str(init_state),
                 "run_dir": str(run_dir),
                 "wall_seconds": time.perf_counter() - started,
+                # every call's time on the run (its summary.json; a run finished at a version
+                # before compute_seconds gives its last call's)
+                "compute_seconds": summary.get("compute_seconds", summary.get("wall_seconds")),
             }
         )
     return scene_dirs, records
@@ -744,6 +749,9 @@ def _run_protocol(
         config=_resolved(cfg),
         summary=_score_summary(strategies, str(protocol.reference_strategy), entries),
         wall_seconds=time.perf_counter() - started,
+        pretraining_seconds=pretraining_seconds(output_dir),
+        compute_seconds=pretraining_seconds(output_dir)
+        + sum(record["compute_seconds"] or 0.0 for record in records),
     )
     path = output_dir / "protocol.json"
     result.write(path)

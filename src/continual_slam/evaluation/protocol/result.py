@@ -20,8 +20,12 @@ from typing import Any
 from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.errors import InputFileError
 
-#: the schema version written to and required of protocol.json's `format`
-PROTOCOL_FORMAT = 2
+#: the schema version written to protocol.json's `format`
+PROTOCOL_FORMAT = 3
+#: the versions read: format 2 lacks the keys of ADDED_IN_FORMAT_3 (they read as None, and a
+#: format-2 result writes back without them)
+READ_FORMATS = (2, 3)
+ADDED_IN_FORMAT_3 = ("pretraining_seconds", "compute_seconds")
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,9 @@ class ReplicateResult:
 @dataclass(frozen=True)
 class ProtocolResult:
     """Everything a protocol run measured (protocol.json): the provenance (git, command, config,
-    wall_seconds), what ran (strategies, streams, segment lengths, update cycles), one
+    wall_seconds: the last call's time; compute_seconds: the whole run's, every call on every run
+    folder and the pre-training included; pretraining_seconds: its part, 0 where the weights
+    came from the cache), what ran (strategies, streams, segment lengths, update cycles), one
     ReplicateResult per replicate, the ablation and depth-forgetting sections (None where the run
     had none), the run records and the summary over the replicates."""
 
@@ -79,13 +85,15 @@ class ProtocolResult:
     summary: dict
     wall_seconds: float
     depth_forgetting: dict | None = None
+    pretraining_seconds: float | None = None
+    compute_seconds: float | None = None
     format: int = field(default=PROTOCOL_FORMAT)
 
     def to_dict(self) -> dict:
         """protocol.json's content: `format` first, the replicates as their dicts."""
         content = {"format": self.format}
         for f in dataclasses.fields(self):
-            if f.name == "format":
+            if f.name == "format" or (self.format < 3 and f.name in ADDED_IN_FORMAT_3):
                 continue
             value = getattr(self, f.name)
             if f.name == "replicates":
@@ -104,12 +112,15 @@ class ProtocolResult:
         if not isinstance(content, Mapping):
             raise InputFileError(f"{source}: not a protocol result (a JSON object is expected)")
         version = content.get("format")
-        if version != PROTOCOL_FORMAT:
+        if version not in READ_FORMATS:
             raise InputFileError(
                 f"{source}: protocol result format {version!r}, this version of continual_slam "
-                f"reads format {PROTOCOL_FORMAT} (re-run the protocol to write it)"
+                f"reads formats {', '.join(map(str, READ_FORMATS))} (re-run the protocol to "
+                "write it)"
             )
         values = dict(content)
+        if version < 3 and (newer := sorted(set(ADDED_IN_FORMAT_3) & set(values))):
+            raise InputFileError(f"{source}: format 2 has no {', '.join(newer)}")
         values["replicates"] = [
             _replicate(entry, f"{source}: replicates[{i}]")
             for i, entry in enumerate(content.get("replicates") or [])
