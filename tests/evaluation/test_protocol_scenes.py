@@ -1,6 +1,7 @@
 """The protocol's and the main job's scene instances: every replicate's scenes turn, sizes and
 replicates as the experiment files state. Poses only (no rendering)."""
 
+import numpy as np
 import pytest
 from omegaconf import OmegaConf
 from tests.testing.configs import compose_config
@@ -36,6 +37,41 @@ def test_every_configured_scene_instance_of_the_protocol_turns_60_degrees_or_mor
     for replicate in replicates(cfg, count=listed):
         assert replicate.overrides["k1"] != replicate.overrides["k2"]
         assert replicate.overrides["r1"] != replicate.overrides["r2"]
+
+
+def corners(T_world_cam, min_turn_deg: float = MIN_TURN_DEG, within_m: float = 40.0) -> int:
+    """How many times the heading turns by `min_turn_deg` or more within `within_m` of driving
+    (each turn counted once: the next one is looked for after it)."""
+    xz = T_world_cam[:, [0, 2], 3]
+    forward = T_world_cam[:, [0, 2], 2]
+    heading = np.degrees(np.unwrap(np.arctan2(forward[:, 0], forward[:, 1])))
+    driven = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xz, axis=0), axis=1))])
+    count, start = 0, 0
+    while start < len(driven):
+        end = int(np.searchsorted(driven, driven[start] + within_m))
+        if np.ptp(heading[start : max(end, start + 1)]) >= min_turn_deg:
+            count, start = count + 1, end
+        else:
+            start += 1
+    return count
+
+
+def test_every_scene_instance_of_the_long_protocol_is_220_to_300_m_with_three_corners():
+    cfg = compose_config("train", ["experiment=protocol_long"])
+    assert (cfg.stream.num_frames, cfg.protocol.replicates) == (500, 3)
+    assert list(cfg.protocol.segment_lengths_m) == [100, 200]
+    assert cfg.protocol.ablation.replicates == 0
+    listed = len(cfg.protocol.replicate_scenes)
+    measured = {}
+    for replicate in replicates(cfg, count=listed):
+        assert replicate.overrides["k1"] != replicate.overrides["k2"]
+        for scene_cfg in replicate.scene_cfgs.values():
+            key = (scene_cfg["environment"]["name"], scene_cfg["scene"])
+            poses = _route_poses(scene_cfg)
+            length_m = float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
+            measured[key] = (round(length_m), corners(poses))
+    wrong = {k: v for k, v in measured.items() if not (220 <= v[0] <= 300 and v[1] >= 3)}
+    assert not wrong, f"scene instances outside 220-300 m or with under 3 corners: {wrong}"
 
 
 def test_the_default_size_and_the_48x160_variant():
