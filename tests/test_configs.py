@@ -48,6 +48,7 @@ DEPLOYMENT_ONLY_EXPERIMENTS = {
     "protocol_48x160",
     "protocol_real",
     "protocol_smoke",
+    "protocol_long",
     "catalogue",
     "update_cycles",
 }
