@@ -4,6 +4,8 @@ between the poses they join, the replay at any frame, and a recording that holds
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 from tests.viewer.support import (
@@ -87,6 +89,13 @@ def test_the_run_viewer_picks_runs_and_scenes_and_saves_a_recording(server, tmp_
         assert viewer.view.data.folder == tmp_path / "replicate_0/runs/expert_c5/k1/scenes" / SCENE
         viewer.slider.value = 2
         assert "**frame 2**" in viewer.numbers.content
+        # a running run: its next scene appears on reload
+        later = tmp_path / "replicate_0/runs/expert_c5/k1/scenes" / SCENE.replace("00_", "01_")
+        write_run_folder(tmp_path / "later")
+        (tmp_path / "later/scenes" / SCENE).rename(later)
+        shutil.rmtree(tmp_path / "later")
+        assert viewer.reload().data.folder.name == SCENE
+        assert viewer.scene_choice.options == (SCENE, later.name)
         html = save_recording(server, viewer.view, tmp_path / "scene.html")
         page = html.read_text()
         assert page.startswith("<!") and len(page) > 100_000  # the client and the scene

@@ -52,7 +52,9 @@ class RunViewer:
         self.scene_choice = gui.add_dropdown(
             "scene", names or ["(none yet)"], initial_value=scene if scene in names else None
         )
-        self.reload_button = gui.add_button("reload", hint="read the run folder again")
+        self.reload_button = gui.add_button(
+            "reload", hint="read the folder again: a running run's new scenes and frames"
+        )
         with gui.add_folder("layers"):
             self.layer_boxes = {
                 label: gui.add_checkbox(label, label not in ("reference map", "rejected loops"))
@@ -67,7 +69,7 @@ class RunViewer:
         gui.add_markdown(drawing.LEGEND)
         self.run_choice.on_update(lambda _: self._pick_run())
         self.scene_choice.on_update(lambda _: self.show_scene())
-        self.reload_button.on_click(lambda _: self.show_scene())
+        self.reload_button.on_click(lambda _: self.reload())
         for label, box in self.layer_boxes.items():
             box.on_update(lambda _, label=label, box=box: self._set_layer(label, box.value))
         self.colouring.on_update(lambda _: self._recolour())
@@ -81,6 +83,17 @@ class RunViewer:
         self.scene_choice.options = names
         self.scene_choice.value = names[0]
         self.show_scene()
+
+    def reload(self) -> SceneView | None:
+        """Read the folder again: its runs, the chosen run's scenes, the chosen scene."""
+        with self._lock:
+            self.runs = find_runs(self.root)
+            self.run_choice.options = list(self.runs)
+            names = scene_names(self.runs[self.run_choice.value]) or ["(none yet)"]
+            current = self.scene_choice.value
+            self.scene_choice.options = names
+            self.scene_choice.value = current if current in names else names[0]
+            return self.show_scene()
 
     def show_scene(self) -> SceneView | None:
         """Draw the chosen scene (read from its folder now), replacing the one shown."""
