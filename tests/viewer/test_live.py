@@ -79,8 +79,10 @@ def test_frames_are_drawn_as_they_arrive():
     viewer = LiveViewer(port=0)
     try:
         feed(viewer, close_loop_at=FRAMES - 1)
-        wait_for(lambda: segments(viewer, drawing.NODE_ESTIMATE) == FRAMES - 1)
-        wait_for(lambda: segments(viewer, drawing.NODE_LOOPS_ACCEPTED) == 1)
+        # the title is the last thing a draw sets: once it counts every frame, all is drawn
+        wait_for(lambda: f"{FRAMES} used frames" in viewer._title.content)
+        assert segments(viewer, drawing.NODE_ESTIMATE) == FRAMES - 1
+        assert segments(viewer, drawing.NODE_LOOPS_ACCEPTED) == 1
         scene = viewer.server.scene
         frustums = [
             f"{drawing.NODE_KEYFRAMES}/{i:06d}" for i in range(0, FRAMES, live.KEYFRAME_EVERY)
@@ -90,7 +92,7 @@ def test_frames_are_drawn_as_they_arrive():
         assert all(len(scene.get_handle_by_name(name).points) > 0 for name in clouds)
         camera = scene.get_handle_by_name(drawing.NODE_CAMERA)
         assert np.allclose(camera.position, circle_poses(FRAMES)[-1, :3, 3])
-        assert "12 used frames" in viewer._title.content and not viewer.failed
+        assert not viewer.failed
     finally:
         viewer.close()
 
