@@ -39,18 +39,15 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
+def cslam_view(*arguments: str) -> list[str]:
+    """The command line of `cslam view COMMITTED_RUN <arguments>`."""
+    return [sys.executable, "-m", "continual_slam.cli.main", "view", COMMITTED_RUN, *arguments]
+
+
 def test_the_served_page_and_a_saved_recording_show_the_scene(repo_root, tmp_path):
     port = free_port()
     process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "continual_slam.cli.main",
-            "view",
-            COMMITTED_RUN,
-            "--port",
-            str(port),
-        ],
+        cslam_view("--port", str(port)),
         cwd=repo_root,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -71,17 +68,7 @@ def test_the_served_page_and_a_saved_recording_show_the_scene(repo_root, tmp_pat
 
     recording = tmp_path / "loop.html"
     saved = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "continual_slam.cli.main",
-            "view",
-            COMMITTED_RUN,
-            "--port",
-            str(free_port()),
-            "--save",
-            str(recording),
-        ],
+        cslam_view("--port", str(free_port()), "--save", str(recording)),
         cwd=repo_root,
         capture_output=True,
         text=True,
