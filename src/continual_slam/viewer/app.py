@@ -2,8 +2,9 @@
 
 `RunViewer` puts the GUI on a viser server: which run (a protocol folder's replicate, strategy
 and stream) and which scene, a switch per layer, the map's colouring, a frame slider with play,
-the frame's image and depth, and its frames.csv numbers. A running run is read again with
-"reload". `save_recording` writes the scene as a file that opens without the run folder.
+the frame's image and depth, and its frames.csv numbers. "reload" reads the folder again: a
+running run's scenes appear as they finish (a scene's trajectory.txt is written at its end).
+`save_recording` writes the scene as a file that opens without the run folder.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ class RunViewer:
             "scene", names or ["(none yet)"], initial_value=scene if scene in names else None
         )
         self.reload_button = gui.add_button(
-            "reload", hint="read the folder again: a running run's new scenes and frames"
+            "reload", hint="read the folder again: a running run's scenes as they finish"
         )
         with gui.add_folder("layers"):
             self.layer_boxes = {
