@@ -104,10 +104,11 @@ class DenseMap:
     def keys(self) -> list[int]:
         return sorted(self._clouds)
 
-    def cloud(self, key: int) -> tuple[np.ndarray, np.ndarray]:
+    def cloud(self, key: int) -> tuple[np.ndarray, np.ndarray] | None:
         """A keyframe's cloud in its camera frame: (P, 3) float32 metres, (P, 3) uint8 colours
-        (arrays the map does not change later: thinning replaces them)."""
-        return self._clouds[key]
+        (arrays the map does not change later: thinning replaces them); None for a key that is
+        not in the map."""
+        return self._clouds.get(key)
 
     def is_keyframe(self, key: int) -> bool:
         return key % self.keyframe_every == 0

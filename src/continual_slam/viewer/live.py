@@ -19,6 +19,7 @@ import numpy as np
 import viser
 
 from continual_slam.adaptation.scene import FrameObserver, FrameOutcome, SceneAdaptation
+from continual_slam.evaluation.frame_diagnostics import FrameRecord
 from continual_slam.evaluation.overlay import depth_panel
 from continual_slam.viewer import drawing
 from continual_slam.viewer.app import FRAME_NUMBERS
@@ -41,7 +42,7 @@ class _LiveScene:
     loops: list[tuple[int, int, bool]] = field(default_factory=list)  # rows, accepted
     latest_image: np.ndarray | None = None
     latest_depth: tuple[int, np.ndarray] | None = None
-    latest_row: dict = field(default_factory=dict)
+    latest_record: FrameRecord | None = None
     moved: bool = False  # a loop moved the path: everything is drawn again
     drawn_keys: set[int] = field(default_factory=set)
     drawn_keyframes: set[int] = field(default_factory=set)
@@ -117,11 +118,9 @@ class LiveViewer:
             scene.frame_indices.append(outcome.frame_index)
             if row % KEYFRAME_EVERY == 0:
                 scene.images[row] = image
-            if dense_map is not None and dense_map.is_keyframe(row):
-                try:
-                    scene.clouds[row] = dense_map.cloud(row)
-                except KeyError:
-                    pass
+            cloud = dense_map.cloud(row) if dense_map is not None else None
+            if cloud is not None:
+                scene.clouds[row] = cloud
             for loop in loops[len(scene.loops) :]:
                 scene.loops.append((loop.key_earlier, loop.key_later, loop.accepted))
             scene.latest_image = image
@@ -129,7 +128,7 @@ class LiveViewer:
                 index, depth = outcome.depth
                 if scene.latest_depth is None or scene.latest_depth[0] != index:
                     scene.latest_depth = (index, depth.detach().cpu().numpy().copy())
-            scene.latest_row = dataclasses.asdict(outcome.record)
+            scene.latest_record = outcome.record  # made into numbers by the drawing thread
 
     def _draw_loop(self) -> None:
         drawn_scene = None
@@ -160,7 +159,8 @@ class LiveViewer:
                 k: c for k, c in scene.clouds.items() if moved or k not in scene.drawn_keys
             }
             loops = list(scene.loops)
-            image, depth, row = scene.latest_image, scene.latest_depth, dict(scene.latest_row)
+            image, depth, record = scene.latest_image, scene.latest_depth, scene.latest_record
+        row = {} if record is None else dataclasses.asdict(record)
         s = self.server.scene
         if scene is not drawn_scene:
             s.reset()
@@ -218,5 +218,5 @@ class LiveViewer:
         if self.server is not None:
             try:
                 self.server.stop()
-            except Exception:  # a server that broke already said so
-                pass
+            except Exception as error:  # a server that broke has warned already
+                log.debug("the live viewer's server did not stop cleanly: %r", error)
