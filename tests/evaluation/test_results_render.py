@@ -10,7 +10,11 @@ import pytest
 from tests.evaluation.support import protocol_content
 
 from continual_slam.cli.main import main
-from continual_slam.evaluation.protocol.render import default_markdown_files, render_files
+from continual_slam.evaluation.protocol.render import (
+    default_markdown_files,
+    render_files,
+    run_duration,
+)
 from continual_slam.evaluation.protocol.replicates import summary_record
 
 STRATEGIES = ["dual", "fixed"]
@@ -281,3 +285,30 @@ def test_a_deliberately_edited_copy_of_the_repositorys_docs_fails_the_check(repo
 def test_the_command_line_refuses_incomplete_or_unknown_arguments(argv):
     with pytest.raises(SystemExit):
         main(argv)
+
+
+@pytest.mark.parametrize(
+    ("fields", "caption"),
+    [
+        (
+            {"wall_seconds": 60.0, "compute_seconds": 7200.0},
+            " in 2.00 h over all its calls (the last: 1.0 min)",
+        ),
+        (
+            {
+                "wall_seconds": 60.0,
+                "compute_seconds": 7200.0,
+                "config": {"protocol": {"fanout": {"merge": True}}},
+            },
+            " in 2.00 h of compute, its parallel jobs' times added over all its calls "
+            "(the last call, the merge: 1.0 min)",
+        ),
+        ({"wall_seconds": 60.0, "compute_seconds": 60.0}, " in 1.0 min"),
+        ({"wall_seconds": 60.0}, " in 1.0 min (its last call; earlier ones not recorded)"),
+    ],
+)
+def test_the_caption_names_the_whole_runs_time_and_says_when_parallel_jobs_add_up(fields, caption):
+    content = protocol_content(**fields)
+    if "compute_seconds" not in fields:
+        del content["compute_seconds"]  # a file from before format 3
+    assert run_duration(content, "protocol.json") == caption

@@ -182,11 +182,23 @@ def _hours_or_minutes(seconds: float) -> str:
     return f"{seconds / 3600:.2f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
 
 
+def _fanned_out(content: Mapping) -> bool:
+    """True for a protocol.json that a fan-out's merge job wrote (its units ran side by side)."""
+    protocol = (content.get("config") or {}).get("protocol") or {}
+    return bool((protocol.get("fanout") or {}).get("merge"))
+
+
 def run_duration(content: Mapping, file: str) -> str:
     """' in <time>' for a caption: a run's whole time over every call where the file records it
-    (`compute_seconds`, with the last call's beside it when they differ); a run file from before
-    that says its time is the last call's; a script's table.json is one call."""
+    (`compute_seconds`, with the last call's beside it when they differ; for a fan-out the
+    parallel jobs' times add up, and the caption says so); a run file from before that says its
+    time is the last call's; a script's table.json is one call."""
     wall, compute = content.get("wall_seconds"), content.get("compute_seconds")
+    if compute and wall and _fanned_out(content):
+        return (
+            f" in {_hours_or_minutes(compute)} of compute, its parallel jobs' times added over "
+            f"all its calls (the last call, the merge: {_hours_or_minutes(wall)})"
+        )
     if compute and wall and abs(compute - wall) > 0.01 * compute:
         return (
             f" in {_hours_or_minutes(compute)} over all its calls (the last: "
