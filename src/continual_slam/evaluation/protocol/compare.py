@@ -1,12 +1,13 @@
-"""Two protocol runs compared on one strategy each, replicate by replicate (e.g. the exact step
-against a preset of approximations): AQ and RQ of both, their paired differences, and whether
-the second's mean lies within the first's 95 % interval."""
+"""Protocol runs compared. Two runs on one strategy each, replicate by replicate (e.g. the exact
+step against a preset of approximations): AQ and RQ of both, their paired differences, and
+whether the second's mean lies within the first's 95 % interval. Several runs on the paper's
+claim (e.g. two scene lengths): the reference strategy minus each baseline in each run."""
 
 from __future__ import annotations
 
 from continual_slam.evaluation.protocol.report import RQ_SCALE, SCORE_LABELS, SCORE_NAMES
 from continual_slam.evaluation.protocol.result import ProtocolResult
-from continual_slam.evaluation.statistics import paired_difference, summarize
+from continual_slam.evaluation.statistics import PairedDifference, paired_difference, summarize
 
 #: protocol.json score keys, their labels and the factor they are shown with (the report's)
 SCORES = {
@@ -97,5 +98,81 @@ def protocol_comparison_table(
         "notes": [
             f"{count} replicates, paired by seed and scene instances; higher is better; "
             "95 % CI: Student t over the replicates.",
+        ],
+    }
+
+
+def _verdict(difference: PairedDifference, reference: str, baseline: str) -> str:
+    """Which side the paired 95 % interval puts the strategies on."""
+    interval = difference.summary.ci95
+    if difference.summary.n == 0:
+        return "--"
+    if all(d == 0 for d in difference.differences):
+        return "equal"
+    if interval is None:
+        return "1 run"
+    if interval[0] > 0:
+        return f"{reference} better"
+    if interval[1] < 0:
+        return f"{baseline} better"
+    return "not resolved"
+
+
+def _claim_cells(result: ProtocolResult, baseline: str, key: str, factor: float) -> list[str]:
+    """`reference - baseline` over the replicates of one result, and its verdict."""
+    if baseline not in result.strategies or (
+        key.startswith("rq") and baseline in result.non_adapting_strategies
+    ):
+        return ["--", "--"]
+    reference = result.reference_strategy
+    a, b = _scores(result, reference, reference), _scores(result, baseline, baseline)
+    difference = paired_difference(a[key], b[key])
+    if difference.summary.n == 0:
+        return ["--", "--"]
+    digits = 1 if factor != 1.0 else 3  # as the report's tables: RQ x 10^-3 to 0.1
+    text = f"{difference.summary.mean * factor:+.{digits}f}"
+    if difference.summary.ci95 is not None:
+        low, high = (bound * factor for bound in difference.summary.ci95)
+        text += f" [{low:+.{digits}f}, {high:+.{digits}f}]"
+    return [text, _verdict(difference, reference, baseline)]
+
+
+def protocol_claims_table(results: list[tuple[str, ProtocolResult]]) -> dict:
+    """The table.json content setting the paper's claim side by side over protocol results
+    (e.g. two scene lengths): per baseline and score, the reference strategy minus the baseline
+    paired per replicate with its 95 % interval, and whether the interval excludes zero.
+    `results`: (label, result) pairs, all with the same reference strategy (ValueError
+    otherwise); the baselines in the first result's order, then any others'."""
+    references = {result.reference_strategy for _, result in results}
+    if len(references) != 1:
+        raise ValueError(f"the results compare different reference strategies: {references}")
+    reference = references.pop()
+    baselines: list[str] = []
+    for _, result in results:
+        baselines += [s for s in result.strategies if s != reference and s not in baselines]
+    rows = [
+        [
+            baseline,
+            name,
+            *(cell for _, result in results for cell in _claim_cells(result, baseline, key, f)),
+        ]
+        for baseline in baselines
+        for key, (name, f) in SCORES.items()
+        if any(cell != "--" for _, r in results for cell in _claim_cells(r, baseline, key, f))
+    ]
+    columns = ["Baseline", "Score"]
+    for label, _ in results:
+        columns += [f"{label}: {reference} - baseline [95 % CI]", f"{label}: verdict"]
+    counts = ", ".join(f"{label}: {len(result.replicates)}" for label, result in results)
+    return {
+        "title": f"{reference} against each baseline, " + " and ".join(l for l, _ in results),
+        "columns": columns,
+        "rows": rows,
+        "formats": {},
+        "notes": [
+            f"{reference} minus the baseline, paired replicate by replicate (replicates: "
+            f"{counts}); positive: {reference} scores higher (better). Verdict: which side the "
+            "95 % interval (Student t over the paired differences) lies on; not resolved where "
+            "it spans zero.",
         ],
     }
