@@ -23,7 +23,11 @@ from continual_slam.evaluation.protocol.plan import (
     protocol_streams,
     run_chain,
 )
-from continual_slam.evaluation.protocol.report import build_tables, depth_forgetting_table
+from continual_slam.evaluation.protocol.report import (
+    build_tables,
+    depth_forgetting_table,
+    depth_matrix_table,
+)
 from continual_slam.evaluation.protocol.result import ProtocolResult
 
 ENVIRONMENTS = ["pre", "A", "B"]
@@ -209,6 +213,24 @@ def test_three_replicates_give_each_transfer_per_run_with_mean_std_and_interval(
     assert len(csv_rows) == 1 + 3 * 3
     assert csv_rows[1].startswith("0,dual,generalizer,0.035")
 
+    matrix = depth_matrix_table(section).to_markdown(heading=False).splitlines()
+    assert matrix[0] == (
+        "| Strategy | Learner | After | pre abs rel | A abs rel | B abs rel "
+        "| pre a1 | A a1 | B a1 |"
+    )
+    assert [line.split(" | ")[:3] for line in matrix[2:14:4]] == [
+        ["| dual", "generalizer", "start"],
+        ["| expert", "network", "start"],
+        ["| fixed", "network", "start"],
+    ]
+    # row k, column e: the mean over the replicates of every replicate's matrix[k][e]
+    for k, row in enumerate(matrix[2:6]):
+        cells = row.strip("| ").split(" | ")[3:6]
+        means = np.mean([_matrix(r)[k] for r in range(3)], axis=0)
+        assert [cell.split(" ± ")[0] for cell in cells] == [f"{m:.3f}" for m in means]
+    assert "(2 of 3)" in matrix[10]  # fixed: replicate 2 scored no held-out depth
+    assert "*" not in "\n".join(matrix)  # stages of one stream: nothing ranked
+
 
 def test_without_held_out_scenes_the_protocol_has_no_depth_forgetting(tmp_path):
     with_rows, without = tmp_path / "a", tmp_path / "a-b-a"
@@ -223,7 +245,7 @@ def test_without_held_out_scenes_the_protocol_has_no_depth_forgetting(tmp_path):
     assert single["runs"] == [str(with_rows)] and len(single["after"]) == 2
     assert forgetting_section(STREAM, ["dual"], [{"dual": None}, {"dual": None}], [0, 1]) is None
     result = ProtocolResult.from_dict(protocol_content(depth_forgetting=None))
-    assert "depth_forgetting" not in build_tables(result)
+    assert not {"depth_forgetting", "depth_matrix"} & set(build_tables(result))
 
 
 def test_the_kept_learner_is_the_generalizer_where_there_is_one():

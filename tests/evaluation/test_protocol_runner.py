@@ -276,6 +276,8 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
     forgetting = (folder / "tables" / "depth_forgetting.md").read_text()
     assert "| dual | generalizer |" in forgetting and "| fixed | network |" in forgetting
     assert (folder / "tables" / "depth_forgetting.csv").is_file()
+    matrix = (folder / "tables" / "depth_matrix.md").read_text()
+    assert "| dual | generalizer | start |" in matrix and "| fixed | network | start |" in matrix
     aq = (folder / "tables" / "aq.md").read_text()
     assert aq.count("**") >= 2  # a best value is marked
     assert " ± " in aq and "AQ_trans 95 % CI" in aq and "2 runs (replicates)" in aq
@@ -309,6 +311,7 @@ def test_tables_figures_and_the_ablation_are_written_and_logged(protocol_run):
         "protocol/differences",
         "protocol/update_cycles",
         "protocol/depth_forgetting",
+        "protocol/depth_matrix",
     }
     assert logged["protocol/aq"]["columns"][:3] == ["Strategy", "AQ_trans", "AQ_trans 95 % CI"]
     assert logged["protocol/aq"]["data"][0][0] == "dual"

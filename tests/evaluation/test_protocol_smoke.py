@@ -18,7 +18,16 @@ STRATEGIES = ["dual", "expert", "general", "fixed"]
 
 def check_protocol_run(run_dir: Path) -> dict:
     """The outputs of a finished protocol_smoke run (two replicates); returns its protocol.json."""
-    for name in ("errors", "aq", "rq", "differences", "update_cycles", "depth_forgetting"):
+    tables = (
+        "errors",
+        "aq",
+        "rq",
+        "differences",
+        "update_cycles",
+        "depth_forgetting",
+        "depth_matrix",
+    )
+    for name in tables:
         assert (run_dir / "tables" / f"{name}.md").is_file()
         assert (run_dir / "tables" / f"{name}.csv").is_file()
     for name in ("retention_trajectory", "retention_error"):

@@ -75,7 +75,7 @@ def _learner_forgetting(transfers: dict[str, tuple[list, list]], last: list[floa
     two replicates; every environment's last row `last` in both."""
     return {
         error: {
-            "matrices": [[[0.1, 0.2, 0.3], last]] * 2,
+            "matrices": [[[0.1, 0.2, 0.3], [0.2, 0.3, 0.4], [0.3, 0.4, 0.5], last]] * 2,
             "bwt": summary_record(bwt),
             "fwt": summary_record(fwt),
             "last_row": {e: summary_record([v, v]) for e, v in zip("cAB", last, strict=True)},
@@ -191,6 +191,14 @@ def test_the_depth_forgetting_block_renders_where_the_protocol_scored_held_out_d
     assert "along c -> a -> b -> a" in text and "2 runs (replicates)" in text
     assert "docs/results/tiny/protocol.json" in text
     assert main(["results", "render", "--check", "--root", str(root)]) == 0
+    matrix = _repo(
+        tmp_path / "matrix",
+        markdown.replace("depth_forgetting", "depth_matrix"),
+        {**tiny_result(), "depth_forgetting": forgetting_section()},
+    )
+    assert main(["results", "render", "--root", str(matrix)]) == 0
+    text = (matrix / "README.md").read_text()
+    assert "| dual | generalizer | b | 0.300 ± 0.000 | 0.400 ± 0.000 | 0.500 ± 0.000 |" in text
     # a protocol.json from before the section (or from a run without held-out scenes): the
     # block is refused naming the file, as the other optional tables are
     old = _repo(tmp_path / "old", markdown)

@@ -350,6 +350,47 @@ def depth_forgetting_table(section: Mapping, non_adapting: Sequence[str] = ()) -
     )
 
 
+#: the depth accuracy matrix's errors: protocol.json key and column label
+MATRIX_ERRORS = (("abs_rel", "abs rel"), ("a1", "a1"))
+
+
+def depth_matrix_table(section: Mapping) -> Table:
+    """The depth accuracy matrix itself, for each strategy's learner whose weights carry over:
+    one row per point of the stream (before the first scene, after each), one column per
+    held-out environment and error, mean ± std over the replicates. section: protocol.json's
+    `depth_forgetting`. Unranked: the rows are stages of one stream, not rivals."""
+    environments = list(section["environments"])
+    columns = ["Strategy", "Learner", "After"]
+    formats = {}
+    for _, label in MATRIX_ERRORS:
+        for env in environments:
+            columns.append(f"{env} {label}")
+            formats[len(columns) - 1] = FORGETTING_FORMAT
+    rows = []
+    for strategy, entry in section["strategies"].items():
+        learner = entry["kept_learner"]
+        errors = entry["learners"][learner]
+        for r, after in enumerate(section["rows"]):
+            row: list = [strategy, learner, after]
+            for error, _ in MATRIX_ERRORS:
+                matrices = errors[error]["matrices"]  # None for a replicate without depth
+                row += [
+                    replicated([None if m is None else m[r][e] for m in matrices])
+                    for e in range(len(environments))
+                ]
+            rows.append(row)
+    count = len(section["replicates"])
+    notes = [
+        f"Depth of each held-out environment along {format_stream(list(section['stream']))}: "
+        "'start' before the first scene, then after each scene (the rows BWT and FWT of the "
+        "depth-forgetting table are computed from). abs rel: lower is better; a1 "
+        "(delta < 1.25): higher is better. Not ranked: the rows are stages of one stream.",
+        "Learner: the strategy's learner whose weights carry over from scene to scene.",
+        replicates_note(count),
+    ]
+    return Table("Depth accuracy matrix on held-out frames", columns, rows, formats, notes=notes)
+
+
 def format_cell(value: float | None, fmt: str) -> str:
     return "--" if value is None else format(value, fmt)
 
@@ -416,7 +457,7 @@ def _stream(text: str) -> Stream:
 def build_tables(result: ProtocolResult) -> dict[str, Table]:
     """Every table of a protocol run: errors, aq, rq, differences (where the reference strategy
     ran with a baseline), update_cycles (where the ablation ran), depth_forgetting (where the
-    runs scored held-out depth, stream.heldout_scenes)."""
+    runs scored held-out depth, stream.heldout_scenes, with depth_matrix beside it)."""
     strategies = list(result.strategies)
     lengths_m = list(result.segment_lengths_m)
     replicates = result.replicates
@@ -457,4 +498,5 @@ def build_tables(result: ProtocolResult) -> dict[str, Table]:
     forgetting = result.depth_forgetting or {}
     if forgetting.get("strategies"):
         tables["depth_forgetting"] = depth_forgetting_table(forgetting, non_adapting)
+        tables["depth_matrix"] = depth_matrix_table(forgetting)
     return tables
