@@ -117,6 +117,10 @@ def test_killed_run_resumes_with_the_same_final_state(
     assert summary["compute_seconds"] == pytest.approx(
         first_call["compute_seconds"] + summary["wall_seconds"]
     )
+    # and each call's span: the killed one's as it last wrote it, then the resumed one's
+    assert len(first_call["calls"]) == 1 and summary["calls"][0] == first_call["calls"][0]
+    assert summary["calls"][1]["seconds"] == summary["wall_seconds"]
+    assert summary["calls"][0]["ended_unix"] < summary["calls"][1]["ended_unix"]
     full_state, _ = load_run_state(uninterrupted / "state")
     resumed_state, progress = load_run_state(interrupted / "state")
     assert progress.completed_scenes == ["00_env0_toy_00", "01_env1_toy_01"]

@@ -132,6 +132,9 @@ def test_a_joblib_fan_out_equals_the_serial_protocol_and_reruns_only_a_failed_un
     _train(repo_root, *command)
     assert _numbers(fan / "protocol.json") == _numbers(tmp_path / "serial" / "protocol.json")
     assert sorted(p.name for p in fan.iterdir() if p.name.isdigit()) == ["0", "1", "2"]
+    # the elapsed time counts the parallel jobs' overlap once: at most the work plus the merge
+    times = json.loads((fan / "protocol.json").read_text())
+    assert 0 < times["elapsed_seconds"] <= times["compute_seconds"] + times["wall_seconds"]
     # a unit that failed (its runs gone): the same command runs it again, and only it
     shutil.rmtree(fan / "replicate_0" / "runs" / "expert_c1")
     (fan / "protocol.json").unlink()

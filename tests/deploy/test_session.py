@@ -122,9 +122,13 @@ def test_frames_fed_through_step_give_the_batch_jobs_files(tmp_path, strategy_cl
 
     assert _files(live_dir) == _files(batch_dir)
     assert len(_files(batch_dir)) == 2 * 2  # trajectory and frame indices of each scene
-    live_rows = json.loads((live_dir / "summary.json").read_text())["scenes"]
+    live = json.loads((live_dir / "summary.json").read_text())
+    live_rows = live["scenes"]
     batch_rows = json.loads((batch_dir / "summary.json").read_text())["scenes"]
     assert [r["scene"] for r in live_rows] == [r["scene"] for r in batch_rows]
+    # the session is one call: its time is every scene's, not the last one's
+    assert live["compute_seconds"] == pytest.approx(sum(r["wall_seconds"] for r in live_rows))
+    assert [call["seconds"] for call in live["calls"]] == [live["compute_seconds"]]
 
 
 def test_bad_images_are_refused_or_skipped_and_counted(tmp_path):

@@ -33,6 +33,7 @@ def protocol_content(**fields) -> dict:
         "wall_seconds": 1.0,
         "pretraining_seconds": 0.5,
         "compute_seconds": 3.0,
+        "elapsed_seconds": 2.5,
     }
     unknown = set(fields) - set(content)
     assert not unknown, f"not a protocol.json key: {unknown}"

@@ -11,7 +11,7 @@ from tests.evaluation.support import protocol_content
 
 from continual_slam.errors import InputFileError
 from continual_slam.evaluation.protocol.render import add_result
-from continual_slam.evaluation.protocol.result import PROTOCOL_FORMAT, ProtocolResult
+from continual_slam.evaluation.protocol.result import PROTOCOL_FORMAT, READ_FORMATS, ProtocolResult
 
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 COMMITTED = sorted(RESULTS.glob("*/protocol.json"))
@@ -20,7 +20,7 @@ COMMITTED = sorted(RESULTS.glob("*/protocol.json"))
 @pytest.mark.parametrize("path", COMMITTED, ids=[p.parent.name for p in COMMITTED])
 def test_every_committed_protocol_json_reads_and_writes_back_the_same_content(path, tmp_path):
     result = ProtocolResult.read(path)
-    assert result.format in (2, PROTOCOL_FORMAT) and result.replicates
+    assert result.format in READ_FORMATS and result.replicates
     result.write(tmp_path / "protocol.json")
     # files from before the depth-forgetting section read it as None
     original = {"depth_forgetting": None, **json.loads(path.read_text())}
@@ -35,7 +35,7 @@ def _written(tmp_path: Path, content) -> Path:
 
 def test_format_2_reads_without_the_whole_runs_time_and_writes_back_as_format_2(tmp_path):
     content = protocol_content(format=2)
-    for key in ("pretraining_seconds", "compute_seconds"):
+    for key in ("pretraining_seconds", "compute_seconds", "elapsed_seconds"):
         del content[key]
     result = ProtocolResult.read(_written(tmp_path, content))
     assert result.compute_seconds is None and result.pretraining_seconds is None
@@ -43,6 +43,17 @@ def test_format_2_reads_without_the_whole_runs_time_and_writes_back_as_format_2(
     assert json.loads((tmp_path / "again.json").read_text()) == content
     with pytest.raises(InputFileError, match=r"format 2 has no compute_seconds"):
         ProtocolResult.read(_written(tmp_path, {**content, "compute_seconds": 1.0}))
+
+
+def test_format_3_reads_without_the_elapsed_time_and_writes_back_as_format_3(tmp_path):
+    content = protocol_content(format=3)
+    del content["elapsed_seconds"]
+    result = ProtocolResult.read(_written(tmp_path, content))
+    assert result.elapsed_seconds is None and result.compute_seconds == 3.0
+    result.write(tmp_path / "again.json")
+    assert json.loads((tmp_path / "again.json").read_text()) == content
+    with pytest.raises(InputFileError, match=r"format 3 has no elapsed_seconds"):
+        ProtocolResult.read(_written(tmp_path, {**content, "elapsed_seconds": 1.0}))
 
 
 def test_another_schema_version_is_refused_naming_the_file(tmp_path):

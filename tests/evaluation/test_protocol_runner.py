@@ -363,6 +363,11 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene_and_prun
     assert again["compute_seconds"] == pytest.approx(compute_before)
     assert again["wall_seconds"] < again["compute_seconds"]
     assert 0 < result["pretraining_seconds"] < result["compute_seconds"]
+    # elapsed: the first call held all the work, so its span; the second call adds its own
+    # span and nothing else (its spans do not overlap the first call's work)
+    assert result["elapsed_seconds"] == pytest.approx(result["wall_seconds"], abs=0.05)
+    assert again["wall_seconds"] + result["pretraining_seconds"] < again["elapsed_seconds"]
+    assert again["elapsed_seconds"] <= result["elapsed_seconds"] + again["wall_seconds"] + 0.05
     assert not any(state.exists() for state in states)
     assert all((state.parent / "progress.json").is_file() for state in states)
     # a stream added later that continues from a pruned state is refused, naming the file

@@ -61,6 +61,7 @@ def tiny_result(replicates: int = 2) -> dict:
         command="python train.py experiment=protocol_smoke",
         wall_seconds=5400.0,
         compute_seconds=9000.0,
+        elapsed_seconds=9000.0,
         strategies=STRATEGIES,
         reference_strategy="dual",
         non_adapting_strategies=["fixed"],
@@ -311,12 +312,27 @@ def test_the_command_line_refuses_incomplete_or_unknown_arguments(argv):
             " in 2.00 h of compute, its parallel jobs' times added over all its calls "
             "(the last call, the merge: 1.0 min)",
         ),
-        ({"wall_seconds": 60.0, "compute_seconds": 60.0}, " in 1.0 min"),
+        (
+            {
+                "wall_seconds": 60.0,
+                "compute_seconds": 7200.0,
+                "elapsed_seconds": 3900.0,
+                "config": {"protocol": {"fanout": {"merge": True}}},
+            },
+            " in 1.08 h (2.00 h of compute, its parallel jobs' times added; "
+            "the last call, the merge: 1.0 min)",
+        ),
+        (
+            {"wall_seconds": 60.0, "compute_seconds": 7100.0, "elapsed_seconds": 7200.0},
+            " in 2.00 h over all its calls (the last: 1.0 min)",
+        ),
+        ({"wall_seconds": 60.0, "compute_seconds": 60.0, "elapsed_seconds": 60.0}, " in 1.0 min"),
         ({"wall_seconds": 60.0}, " in 1.0 min (its last call; earlier ones not recorded)"),
     ],
 )
 def test_the_caption_names_the_whole_runs_time_and_says_when_parallel_jobs_add_up(fields, caption):
     content = protocol_content(**fields)
-    if "compute_seconds" not in fields:
-        del content["compute_seconds"]  # a file from before format 3
+    for key in ("compute_seconds", "elapsed_seconds"):  # a file from before format 3 or 4
+        if key not in fields:
+            del content[key]
     assert run_duration(content, "protocol.json") == caption

@@ -67,6 +67,11 @@ class RunWriter:
         #: the earlier calls' time on this run, from their summary.json (`compute_seconds`, or
         #: one call's `wall_seconds` in a file written before it was kept)
         self.earlier_seconds = float(saved.get("compute_seconds", saved.get("wall_seconds")) or 0)
+        #: the earlier calls' spans ({"ended_unix", "seconds"} each); None where a call of a
+        #: version that kept none ran on the run (its time is in earlier_seconds only)
+        self.earlier_calls: list[dict] | None = (
+            saved["calls"] if "calls" in saved else None if self.earlier_seconds else []
+        )
         self.depth_forgetting_rows: list[dict] = [
             row
             for row in (saved.get("depth_forgetting") or {}).get("rows", [])
@@ -104,15 +109,18 @@ class RunWriter:
         self, command: str | None, wall_seconds: float, forgetting: DepthForgetting | None = None
     ) -> Path:
         """summary.json: the scene rows and where they came from (git revision, the command
-        line, the wall time of this call, and `compute_seconds`: that of every call on the run
-        so far, a resumed run's earlier calls up to their last summary included), and the
+        line, the wall time of this call, `compute_seconds`: that of every call on the run so
+        far, a resumed run's earlier calls up to their last summary included, and `calls`: when
+        each ended (Unix time) and how long it took, None once a call kept none), and the
         depth-forgetting report when tracked."""
+        this_call = {"ended_unix": time.time(), "seconds": wall_seconds}
         content = {
             "scenes": self.summary,
             "git": git_revision(),
             "command": command,
             "wall_seconds": wall_seconds,
             "compute_seconds": self.earlier_seconds + wall_seconds,
+            "calls": None if self.earlier_calls is None else [*self.earlier_calls, this_call],
         }
         if forgetting is not None:
             content["depth_forgetting"] = forgetting.report()

@@ -107,18 +107,31 @@ def pretraining_digest(cfg: DictConfig) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-#: beside a run's pre-trained weights: how long the training took ({"digest", "global_step",
-#: "seconds"}), written where it trained (weights taken from the cache come without one)
+#: beside a run's pre-trained weights: how long the training took and when it ended ({"digest",
+#: "global_step", "seconds", "ended_unix"}), written where it trained (weights taken from the
+#: cache come without one)
 PRETRAINING_RECORD = "pretraining.json"
 
 
+def _pretraining_records(folder: Path) -> list[dict]:
+    """Every pre-training record in `folder`, at any depth (a protocol's shared one and its
+    replicates' own)."""
+    return [json.loads(p.read_text()) for p in sorted(Path(folder).rglob(PRETRAINING_RECORD))]
+
+
 def pretraining_seconds(folder: Path) -> float:
-    """The training time of every pre-training this folder ran, at any depth (a protocol's
-    shared one and its replicates' own); 0 where the weights all came from the cache."""
-    return sum(
-        float(json.loads(path.read_text()).get("seconds") or 0.0)
-        for path in sorted(Path(folder).rglob(PRETRAINING_RECORD))
-    )
+    """The training time of every pre-training this folder ran; 0 where the weights all came
+    from the cache."""
+    return sum(float(record.get("seconds") or 0.0) for record in _pretraining_records(folder))
+
+
+def pretraining_calls(folder: Path) -> list[dict] | None:
+    """The pre-trainings this folder ran as call records {"ended_unix", "seconds"}
+    (deploy.run_time); None where one was written by a version that kept no end time."""
+    records = _pretraining_records(folder)
+    if any("ended_unix" not in record for record in records):
+        return None
+    return [{"ended_unix": r["ended_unix"], "seconds": r["seconds"]} for r in records]
 
 
 def pretrain_weights(
@@ -213,7 +226,12 @@ def _pretrain(
         "digest": digest,
     }
     save_weights(target, depth_net, pose_net, metadata=metadata)
-    record = {"digest": digest, "global_step": trainer.global_step, "seconds": seconds}
+    record = {
+        "digest": digest,
+        "global_step": trainer.global_step,
+        "seconds": seconds,
+        "ended_unix": time.time(),
+    }
     atomic_write_bytes(target.parent / PRETRAINING_RECORD, (json.dumps(record) + "\n").encode())
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)

@@ -35,9 +35,11 @@ from continual_slam.deploy.config_schema import pretraining_options, protocol_op
 from continual_slam.deploy.pretraining import (
     build_pretraining_triplets,
     pretrain_weights,
+    pretraining_calls,
     pretraining_seconds,
     wants_pretraining,
 )
+from continual_slam.deploy.run_time import call_span, covered_seconds
 from continual_slam.deploy.stream import scene_folder_name
 from continual_slam.errors import ConfigError, UserError
 from continual_slam.evaluation.continual_metrics import Stream, continual_scores, format_stream
@@ -313,6 +315,8 @@ def _execute(
                 # every call's time on the run (its summary.json; a run finished at a version
                 # before compute_seconds gives its last call's)
                 "compute_seconds": summary.get("compute_seconds", summary.get("wall_seconds")),
+                # each call's span (None: a call of a version that kept none)
+                "calls": summary.get("calls"),
             }
         )
     return scene_dirs, records
@@ -606,6 +610,19 @@ def run_protocol(
         return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command, merge=fanout.merge)
 
 
+def _elapsed_seconds(records: list[dict], output_dir: Path, call_seconds: float) -> float | None:
+    """The time during which any of the protocol's work ran: every run's calls, the
+    pre-trainings in `output_dir` and this call (`call_seconds` up to now), overlaps (a
+    fan-out's parallel jobs) counted once and the gaps between calls not at all; None where a
+    run or a pre-training kept no call times (written by an earlier version)."""
+    groups = [pretraining_calls(output_dir), *(record["calls"] for record in records)]
+    if any(group is None for group in groups):
+        return None
+    spans = [call_span(call) for group in groups for call in group]
+    spans.append(call_span({"ended_unix": time.time(), "seconds": call_seconds}))
+    return covered_seconds(spans)
+
+
 def protocol_strategies(cfg: DictConfig) -> list[str]:
     """Every strategy the protocol deploys: protocol.strategies, then the ablation's strategy
     where Table 5 runs and it is not among them."""
@@ -752,6 +769,7 @@ def _run_protocol(
         pretraining_seconds=pretraining_seconds(output_dir),
         compute_seconds=pretraining_seconds(output_dir)
         + sum(record["compute_seconds"] or 0.0 for record in records),
+        elapsed_seconds=_elapsed_seconds(records, output_dir, time.perf_counter() - started),
     )
     path = output_dir / "protocol.json"
     result.write(path)

@@ -198,6 +198,7 @@ class ContinualSLAM:
         self._scene: LiveScene | None = None
         self._adaptation: SceneAdaptation | None = None
         self._scene_started = 0.0  # time.perf_counter() at start_scene
+        self._scenes_seconds = 0.0  # this session's finished scenes (its call time in summary)
         self._frame_count = 0
         self._max_frames = 0
         self._closed = False
@@ -342,12 +343,14 @@ class ContinualSLAM:
         self._forget_scene()
         adaptation.end()
         wall_s = time.perf_counter() - self._scene_started
+        self._scenes_seconds += wall_s
+        session_s = self._scenes_seconds
         folder_name = scene_folder_name(len(self.progress.completed_scenes), scene)
         end = SceneEnd(
             self.writer,
             self.state_dir,
             self.progress,
-            write_summary=lambda: self.writer.write_summary(None, wall_s),
+            write_summary=lambda: self.writer.write_summary(None, session_s),
             record_fingerprint=self._record_fingerprint_once,
         )
         metrics = finish_scene(self.deployment, end, folder_name, adaptation, scene, wall_s)

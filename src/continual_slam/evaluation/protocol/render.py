@@ -190,23 +190,32 @@ def _fanned_out(content: Mapping) -> bool:
 
 def run_duration(content: Mapping, file: str) -> str:
     """' in <time>' for a caption: a run's whole time over every call where the file records it
-    (`compute_seconds`, with the last call's beside it when they differ; for a fan-out the
-    parallel jobs' times add up, and the caption says so); a run file from before that says its
-    time is the last call's; a script's table.json is one call."""
-    wall, compute = content.get("wall_seconds"), content.get("compute_seconds")
-    if compute and wall and _fanned_out(content):
+    (`elapsed_seconds`, the time any of its work ran, or else `compute_seconds`, with the last
+    call's beside it when they differ; a fan-out's parallel jobs' times add up in the compute,
+    and the caption says so); a run file from before either says its time is the last call's; a
+    script's table.json is one call."""
+    wall = content.get("wall_seconds")
+    compute, elapsed = content.get("compute_seconds"), content.get("elapsed_seconds")
+    if wall and compute and _fanned_out(content):
+        merge = f"the last call, the merge: {_hours_or_minutes(wall)}"
+        if elapsed:
+            return (
+                f" in {_hours_or_minutes(elapsed)} ({_hours_or_minutes(compute)} of compute, "
+                f"its parallel jobs' times added; {merge})"
+            )
         return (
             f" in {_hours_or_minutes(compute)} of compute, its parallel jobs' times added over "
-            f"all its calls (the last call, the merge: {_hours_or_minutes(wall)})"
+            f"all its calls ({merge})"
         )
-    if compute and wall and abs(compute - wall) > 0.01 * compute:
+    total = elapsed or compute
+    if total and wall and abs(total - wall) > 0.01 * total:
         return (
-            f" in {_hours_or_minutes(compute)} over all its calls (the last: "
+            f" in {_hours_or_minutes(total)} over all its calls (the last: "
             f"{_hours_or_minutes(wall)})"
         )
-    if compute or wall:
-        last_call_only = file != "table.json" and not compute
-        return f" in {_hours_or_minutes(compute or wall)}" + (
+    if total or wall:
+        last_call_only = file != "table.json" and not total
+        return f" in {_hours_or_minutes(total or wall)}" + (
             " (its last call; earlier ones not recorded)" if last_call_only else ""
         )
     return ""

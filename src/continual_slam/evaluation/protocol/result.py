@@ -21,11 +21,17 @@ from continual_slam.atomic_io import atomic_write_bytes
 from continual_slam.errors import InputFileError
 
 #: the schema version written to protocol.json's `format`
-PROTOCOL_FORMAT = 3
-#: the versions read: format 2 lacks the keys of ADDED_IN_FORMAT_3 (they read as None, and a
-#: format-2 result writes back without them)
-READ_FORMATS = (2, 3)
-ADDED_IN_FORMAT_3 = ("pretraining_seconds", "compute_seconds")
+PROTOCOL_FORMAT = 4
+#: the versions read: an older one lacks the keys added after it (they read as None, and the
+#: result writes back in its own format, without them)
+READ_FORMATS = (2, 3, 4)
+#: the keys each format added
+ADDED_IN_FORMAT = {3: ("pretraining_seconds", "compute_seconds"), 4: ("elapsed_seconds",)}
+
+
+def _newer_keys(version: int) -> set[str]:
+    """The keys that formats after `version` added."""
+    return {key for added, keys in ADDED_IN_FORMAT.items() if added > version for key in keys}
 
 
 @dataclass(frozen=True)
@@ -59,10 +65,12 @@ class ReplicateResult:
 class ProtocolResult:
     """Everything a protocol run measured (protocol.json): the provenance (git, command, config,
     wall_seconds: the last call's time; compute_seconds: the whole run's, every call on every run
-    folder and the pre-training included; pretraining_seconds: its part, 0 where the weights
-    came from the cache), what ran (strategies, streams, segment lengths, update cycles), one
-    ReplicateResult per replicate, the ablation and depth-forgetting sections (None where the run
-    had none), the run records and the summary over the replicates."""
+    folder and the pre-training included, parallel jobs' times added; pretraining_seconds: its
+    part, 0 where the weights came from the cache; elapsed_seconds: the time during which any of
+    that work or the last call ran, gaps between calls left out, None where a run folder is from
+    a version that kept no call times), what ran (strategies, streams, segment lengths, update
+    cycles), one ReplicateResult per replicate, the ablation and depth-forgetting sections (None
+    where the run had none), the run records and the summary over the replicates."""
 
     git: dict
     command: str | None
@@ -87,13 +95,15 @@ class ProtocolResult:
     depth_forgetting: dict | None = None
     pretraining_seconds: float | None = None
     compute_seconds: float | None = None
+    elapsed_seconds: float | None = None
     format: int = field(default=PROTOCOL_FORMAT)
 
     def to_dict(self) -> dict:
         """protocol.json's content: `format` first, the replicates as their dicts."""
         content = {"format": self.format}
+        newer = _newer_keys(self.format)
         for f in dataclasses.fields(self):
-            if f.name == "format" or (self.format < 3 and f.name in ADDED_IN_FORMAT_3):
+            if f.name == "format" or f.name in newer:
                 continue
             value = getattr(self, f.name)
             if f.name == "replicates":
@@ -119,8 +129,8 @@ class ProtocolResult:
                 "write it)"
             )
         values = dict(content)
-        if version < 3 and (newer := sorted(set(ADDED_IN_FORMAT_3) & set(values))):
-            raise InputFileError(f"{source}: format 2 has no {', '.join(newer)}")
+        if newer := sorted(_newer_keys(version) & set(values)):
+            raise InputFileError(f"{source}: format {version} has no {', '.join(newer)}")
         values["replicates"] = [
             _replicate(entry, f"{source}: replicates[{i}]")
             for i, entry in enumerate(content.get("replicates") or [])
