@@ -87,3 +87,5 @@ def test_the_claims_table_says_equal_for_identical_scores_and_dashes_a_missing_s
     other = dataclasses.replace(result, reference_strategy="expert")
     with pytest.raises(ValueError, match="different reference strategies"):
         protocol_claims_table([("a", result), ("b", other)])
+    with pytest.raises(ValueError, match="its own label"):
+        protocol_claims_table([("a", result), ("a", result)])

@@ -141,8 +141,11 @@ def protocol_claims_table(results: list[tuple[str, ProtocolResult]]) -> dict:
     """The table.json content setting the paper's claim side by side over protocol results
     (e.g. two scene lengths): per baseline and score, the reference strategy minus the baseline
     paired per replicate with its 95 % interval, and whether the interval excludes zero.
-    `results`: (label, result) pairs, all with the same reference strategy (ValueError
-    otherwise); the baselines in the first result's order, then any others'."""
+    `results`: (label, result) pairs, distinct labels, all with the same reference strategy
+    (ValueError otherwise); the baselines in the first result's order, then any others'."""
+    labels = [label for label, _ in results]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"each result needs its own label (they name its columns): {labels}")
     references = {result.reference_strategy for _, result in results}
     if len(references) != 1:
         raise ValueError(f"the results compare different reference strategies: {references}")
@@ -150,22 +153,20 @@ def protocol_claims_table(results: list[tuple[str, ProtocolResult]]) -> dict:
     baselines: list[str] = []
     for _, result in results:
         baselines += [s for s in result.strategies if s != reference and s not in baselines]
-    rows = [
-        [
-            baseline,
-            name,
-            *(cell for _, result in results for cell in _claim_cells(result, baseline, key, f)),
-        ]
-        for baseline in baselines
-        for key, (name, f) in SCORES.items()
-        if any(cell != "--" for _, r in results for cell in _claim_cells(r, baseline, key, f))
-    ]
+    rows = []
+    for baseline in baselines:
+        for key, (name, factor) in SCORES.items():
+            cells = [
+                c for _, result in results for c in _claim_cells(result, baseline, key, factor)
+            ]
+            if any(cell != "--" for cell in cells):  # a score no run has for it: no row
+                rows.append([baseline, name, *cells])
     columns = ["Baseline", "Score"]
     for label, _ in results:
         columns += [f"{label}: {reference} - baseline [95 % CI]", f"{label}: verdict"]
     counts = ", ".join(f"{label}: {len(result.replicates)}" for label, result in results)
     return {
-        "title": f"{reference} against each baseline, " + " and ".join(l for l, _ in results),
+        "title": f"{reference} against each baseline, " + " and ".join(labels),
         "columns": columns,
         "rows": rows,
         "formats": {},
