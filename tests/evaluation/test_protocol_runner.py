@@ -18,7 +18,7 @@ from omegaconf import open_dict
 from tests.testing.configs import compose_config
 
 from continual_slam.deploy import protocol as runner
-from continual_slam.deploy.pretraining import pretraining_seconds
+from continual_slam.deploy.pretraining import pretraining_time
 from continual_slam.deploy.protocol import run_protocol
 from continual_slam.evaluation.continual_metrics import continual_scores
 from continual_slam.evaluation.depth_forgetting import backward_transfer, forward_transfer
@@ -346,7 +346,7 @@ def test_a_protocol_run_again_in_its_folder_reuses_every_finished_scene_and_prun
     with open_dict(cfg):
         cfg.protocol.prune_states = True
     # the whole run's time, from its files (the module's other tests add runs to the folder)
-    compute_before = pretraining_seconds(path.parent) + sum(
+    compute_before = pretraining_time(path.parent).seconds + sum(
         json.loads((Path(r["run_dir"]) / "summary.json").read_text())["compute_seconds"]
         for r in result["runs"]
     )

@@ -14,7 +14,7 @@ import json
 import logging
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import lightning as L
@@ -113,25 +113,26 @@ def pretraining_digest(cfg: DictConfig) -> str:
 PRETRAINING_RECORD = "pretraining.json"
 
 
-def _pretraining_records(folder: Path) -> list[dict]:
+@dataclass(frozen=True)
+class PretrainingTime:
+    """The pre-trainings a folder ran: their training time in all (`seconds`, 0 where the
+    weights all came from the cache) and each as a call record {"ended_unix", "seconds"}
+    (`calls`, deploy.run_time; None where one was written by a version that kept no end time)."""
+
+    seconds: float
+    calls: list[dict] | None
+
+
+def pretraining_time(folder: Path) -> PretrainingTime:
     """Every pre-training record in `folder`, at any depth (a protocol's shared one and its
-    replicates' own)."""
-    return [json.loads(p.read_text()) for p in sorted(Path(folder).rglob(PRETRAINING_RECORD))]
-
-
-def pretraining_seconds(folder: Path) -> float:
-    """The training time of every pre-training this folder ran; 0 where the weights all came
-    from the cache."""
-    return sum(float(record.get("seconds") or 0.0) for record in _pretraining_records(folder))
-
-
-def pretraining_calls(folder: Path) -> list[dict] | None:
-    """The pre-trainings this folder ran as call records {"ended_unix", "seconds"}
-    (deploy.run_time); None where one was written by a version that kept no end time."""
-    records = _pretraining_records(folder)
+    replicates' own), read once."""
+    records = [json.loads(p.read_text()) for p in sorted(Path(folder).rglob(PRETRAINING_RECORD))]
+    seconds = sum(float(record.get("seconds") or 0.0) for record in records)
     if any("ended_unix" not in record for record in records):
-        return None
-    return [{"ended_unix": r["ended_unix"], "seconds": r["seconds"]} for r in records]
+        return PretrainingTime(seconds, None)
+    return PretrainingTime(
+        seconds, [{"ended_unix": r["ended_unix"], "seconds": r["seconds"]} for r in records]
+    )
 
 
 def pretrain_weights(

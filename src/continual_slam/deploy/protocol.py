@@ -33,10 +33,10 @@ from continual_slam.deploy.adapt import run_adaptation
 from continual_slam.deploy.build import build_loggers
 from continual_slam.deploy.config_schema import pretraining_options, protocol_options
 from continual_slam.deploy.pretraining import (
+    PretrainingTime,
     build_pretraining_triplets,
     pretrain_weights,
-    pretraining_calls,
-    pretraining_seconds,
+    pretraining_time,
     wants_pretraining,
 )
 from continual_slam.deploy.run_time import call_span, covered_seconds
@@ -610,12 +610,14 @@ def run_protocol(
         return _run_protocol(cfg, Path(output_dir), strategy_cfgs, command, merge=fanout.merge)
 
 
-def _elapsed_seconds(records: list[dict], output_dir: Path, call_seconds: float) -> float | None:
+def _elapsed_seconds(
+    records: list[dict], pretraining: PretrainingTime, call_seconds: float
+) -> float | None:
     """The time during which any of the protocol's work ran: every run's calls, the
-    pre-trainings in `output_dir` and this call (`call_seconds` up to now), overlaps (a
-    fan-out's parallel jobs) counted once and the gaps between calls not at all; None where a
-    run or a pre-training kept no call times (written by an earlier version)."""
-    groups = [pretraining_calls(output_dir), *(record["calls"] for record in records)]
+    pre-trainings and this call (`call_seconds` up to now), overlaps (a fan-out's parallel
+    jobs) counted once and the gaps between calls not at all; None where a run or a
+    pre-training kept no call times (written by an earlier version)."""
+    groups = [pretraining.calls, *(record["calls"] for record in records)]
     if any(group is None for group in groups):
         return None
     spans = [call_span(call) for group in groups for call in group]
@@ -739,6 +741,7 @@ def _run_protocol(
         for s in strategies
         if getattr(get_class(strategy_cfgs[s]._target_), "adapts", True) is False
     ]
+    pretraining = pretraining_time(output_dir)
     result = ProtocolResult(
         git=git_revision(),
         command=command,
@@ -766,10 +769,10 @@ def _run_protocol(
         config=_resolved(cfg),
         summary=_score_summary(strategies, str(protocol.reference_strategy), entries),
         wall_seconds=time.perf_counter() - started,
-        pretraining_seconds=pretraining_seconds(output_dir),
-        compute_seconds=pretraining_seconds(output_dir)
+        pretraining_seconds=pretraining.seconds,
+        compute_seconds=pretraining.seconds
         + sum(record["compute_seconds"] or 0.0 for record in records),
-        elapsed_seconds=_elapsed_seconds(records, output_dir, time.perf_counter() - started),
+        elapsed_seconds=_elapsed_seconds(records, pretraining, time.perf_counter() - started),
     )
     path = output_dir / "protocol.json"
     result.write(path)

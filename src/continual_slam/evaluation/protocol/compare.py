@@ -5,7 +5,13 @@ claim (e.g. two scene lengths): the reference strategy minus each baseline in ea
 
 from __future__ import annotations
 
-from continual_slam.evaluation.protocol.report import RQ_SCALE, SCORE_LABELS, SCORE_NAMES
+from continual_slam.evaluation.protocol.report import (
+    AQ_FORMAT,
+    RQ_FORMAT,
+    RQ_SCALE,
+    SCORE_LABELS,
+    SCORE_NAMES,
+)
 from continual_slam.evaluation.protocol.result import ProtocolResult
 from continual_slam.evaluation.statistics import PairedDifference, paired_difference, summarize
 
@@ -105,8 +111,6 @@ def protocol_comparison_table(
 def _verdict(difference: PairedDifference, reference: str, baseline: str) -> str:
     """Which side the paired 95 % interval puts the strategies on."""
     interval = difference.summary.ci95
-    if difference.summary.n == 0:
-        return "--"
     if all(d == 0 for d in difference.differences):
         return "equal"
     if interval is None:
@@ -129,11 +133,11 @@ def _claim_cells(result: ProtocolResult, baseline: str, key: str, factor: float)
     difference = paired_difference(a[key], b[key])
     if difference.summary.n == 0:
         return ["--", "--"]
-    digits = 1 if factor != 1.0 else 3  # as the report's tables: RQ x 10^-3 to 0.1
-    text = f"{difference.summary.mean * factor:+.{digits}f}"
+    fmt = "+" + (RQ_FORMAT if key.startswith("rq") else AQ_FORMAT)  # as the report's tables
+    text = format(difference.summary.mean * factor, fmt)
     if difference.summary.ci95 is not None:
         low, high = (bound * factor for bound in difference.summary.ci95)
-        text += f" [{low:+.{digits}f}, {high:+.{digits}f}]"
+        text += f" [{low:{fmt}}, {high:{fmt}}]"
     return [text, _verdict(difference, reference, baseline)]
 
 
