@@ -13,7 +13,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Callable
 from importlib import import_module
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
 from continual_slam.errors import UserError
@@ -24,6 +24,10 @@ class UnknownNameError(UserError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message otherwise
         return str(self.args[0])
+
+
+class PluginLoadError(UserError, ImportError):
+    """An installed package's entry point that does not load (e.g. its source was removed)."""
 
 
 class Registry:
@@ -52,14 +56,29 @@ class Registry:
         return decorator
 
     def _discover(self) -> None:
+        """Import the built-in modules and load every entry point; marked done only once all
+        loaded, so a broken plugin fails every lookup instead of leaving a partial registry."""
         if self._discovered:
             return
-        self._discovered = True
         for module in self._builtin_modules:
             import_module(module)
         for entry in entry_points(group=self.entry_point_group):
-            cls = entry.load()
-            self._entries.setdefault(entry.name, cls)
+            self._entries.setdefault(entry.name, self._load(entry))
+        self._discovered = True
+
+    def _load(self, entry: EntryPoint) -> type:
+        try:
+            return entry.load()
+        except Exception as error:
+            dist = getattr(entry, "dist", None)
+            package = f"the installed package {dist.name} {dist.version}" if dist else "a package"
+            uninstall = f"`pip uninstall {dist.name}`" if dist else "uninstalling it"
+            raise PluginLoadError(
+                f"{package} registers the {self.kind} entry point {entry.name!r} = "
+                f"{entry.value!r} (group {self.entry_point_group}), which does not load: "
+                f"{type(error).__name__}: {error}. Reinstall that package, or remove it with "
+                f"{uninstall}."
+            ) from error
 
     def names(self) -> list[str]:
         """All registered names, sorted."""
